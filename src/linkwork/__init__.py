@@ -9,8 +9,10 @@ implementation of the algorithms.
 (5, 3)
 """
 
-from . import backend, codegen, fast, interop, io, loops, mechanisms, mobility, platform, plot, se3, so3, symbolic, testing
+from . import (backend, codegen, compiled, fast, interop, io, loops, mechanisms, mobility, platform, plot, reduction,
+               se3, so3, symbolic, testing)
 from .dh import from_dh
+from .compiled import CompiledKinematics, compile_kinematics
 from .fast import fast_jacobian, fast_kinematics
 from .io import load_urdf, parse_urdf
 from .errors import ConvergenceError, InputError, LinkworkError, ModelError, SingularityError
@@ -23,14 +25,16 @@ from .mobility import MobilityReport, grubler_kutzbach, mobility
 from .platform import PointFrame, angular_acceleration, angular_velocity, frame_from_points
 from .sweep import SweepResult, load_sweep, sweep
 from .model import Frame, Model, ModelBuilder
+from .reduction import merge_fixed
 from .points import FrameKinematics, PointKinematics, frame_kinematics, point_kinematics
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "backend", "codegen", "fast", "interop", "io", "loops", "mechanisms", "platform", "plot", "se3", "so3", "symbolic",
-    "testing", "load_urdf", "parse_urdf",
-    "from_dh", "fast_kinematics", "fast_jacobian", "jacobian", "jacobian_bias", "kinematics", "joint_vector",
+    "backend", "codegen", "compiled", "fast", "interop", "io", "loops", "mechanisms", "platform", "plot",
+    "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf",
+    "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed",
+    "jacobian", "jacobian_bias", "kinematics", "joint_vector",
     "Kinematics", "Model", "ModelBuilder", "Frame",
     "PointKinematics", "FrameKinematics", "point_kinematics", "frame_kinematics",
     "Mechanism", "solve", "assembly_modes", "follow", "motion", "classify_singularity", "constraints",

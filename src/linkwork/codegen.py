@@ -300,6 +300,18 @@ def _trig_names(exprs, q, taken: set) -> dict:
     return rep
 
 
+def _straight_line(flat, q, taken: set):
+    """(program, reduced): sines/cosines of the joint angles named first, then ``sympy.cse`` of everything.
+
+    ``program`` is a list of ``(symbol, expression)`` assignments, ``reduced`` the
+    expressions ``flat`` in the program's symbols (same order).  ``taken``: names in use."""
+    trig = _trig_names(flat, q, taken)
+    memo = {}
+    flat = [_replace(e, trig, memo) for e in flat]
+    repl, reduced = sympy.cse(flat, symbols=sympy.numbered_symbols(_prefix(taken)), optimizations=None, order="none")
+    return [(s, f) for f, s in trig.items()] + list(repl), reduced
+
+
 def _prefix(taken: set) -> str:
     for p in ("t", "u", "x", "tmp"):
         if not any(re.fullmatch(re.escape(p) + r"\d+", n) for n in taken):
@@ -710,12 +722,7 @@ def derive(model: Model, outputs=("p", "v", "a"), body=None, point=None, frame: 
     if bad:                                                        # pragma: no cover - guarded by `need`
         raise ModelError(f"outputs depend on {sorted(map(str, bad))} that are not inputs")
     taken = {s.name for s in free} | qnames
-    trig = _trig_names(flat, q, taken)
-    memo = {}
-    flat = [_replace(e, trig, memo) for e in flat]
-    prefix = _prefix(taken)
-    repl, reduced = sympy.cse(flat, symbols=sympy.numbered_symbols(prefix), optimizations=None, order="none")
-    program = [(s, f) for f, s in trig.items()] + list(repl)
+    program, reduced = _straight_line(flat, q, taken)
     allowed = set(params) | joint
     for s, e in program:
         _check_atoms(e, allowed)

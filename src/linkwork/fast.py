@@ -541,21 +541,9 @@ def _run(model, q, qd, qdd, targets, chunk, threads, out):
     """Run the kernel over the flattened batch; returns (batch, six result arrays (N, …) or None, J or None)."""
     kernel = _compiled()
     I, C = _constants(model)
-    shapes = [x.shape[:-1] for x in (q, qd, qdd) if x is not None]
-    if all(sh == shapes[0] for sh in shapes):
-        batch = shapes[0]
-    else:
-        try:
-            batch = np.broadcast_shapes(*shapes)
-        except ValueError:
-            got = [None if x is None else x.shape for x in (q, qd, qdd)]
-            raise InputError(f"q, qd, qdd batch shapes do not broadcast: {got}") from None
     nb, nq = model.n_bodies, model.nq
-    N = math.prod(batch)
+    batch, N, flat = _flatten(q, qd, qdd, nq)
     do_vel, do_acc = qd is not None, qdd is not None
-    flat = [None if x is None else (x.reshape(N, nq) if x.shape[:-1] == batch
-                                    else np.broadcast_to(x, batch + (nq,)).reshape(N, nq))
-            for x in (q, qd, qdd)]
     ng = 0 if targets is None else len(targets[0])
     shapes = [(N, nb, 3, 3), (N, nb, 3)] + [(N, nb, 3) if do_vel else None] * 2 \
         + [(N, nb, 3) if do_acc else None] * 2 + [(N, ng, 6, nq) if ng else None]
@@ -572,6 +560,30 @@ def _run(model, q, qd, qdd, targets, chunk, threads, out):
         qs = [dummy_q if x is None else _contiguous_rows(x, lo, hi) for x in flat]
         return kernel(I, C, qs[0], qs[1], qs[2], do_vel, do_acc, *tg, *args_out, lo, hi)
 
+    _check_finite(model, _parallel(N, chunk, threads, task), q, qd, qdd)
+    return batch, res[:6], res[6]
+
+
+def _flatten(q, qd, qdd, nq):
+    """The broadcast batch shape, its size N and the inputs as (N, nq) arrays (views where possible)."""
+    shapes = [x.shape[:-1] for x in (q, qd, qdd) if x is not None]
+    if all(sh == shapes[0] for sh in shapes):
+        batch = shapes[0]
+    else:
+        try:
+            batch = np.broadcast_shapes(*shapes)
+        except ValueError:
+            got = [None if x is None else x.shape for x in (q, qd, qdd)]
+            raise InputError(f"q, qd, qdd batch shapes do not broadcast: {got}") from None
+    N = math.prod(batch)
+    flat = [None if x is None else (x.reshape(N, nq) if x.shape[:-1] == batch
+                                    else np.broadcast_to(x, batch + (nq,)).reshape(N, nq))
+            for x in (q, qd, qdd)]
+    return batch, N, flat
+
+
+def _parallel(N, chunk, threads, task) -> float:
+    """Run ``task(lo, hi)`` over [0, N) in chunks, on ``threads`` threads from N ≥ _PARALLEL_MIN; sum of results."""
     chk = 0.0
     if N:
         nthreads = 1 if N < _PARALLEL_MIN else (default_threads() if threads is None else threads)
@@ -582,12 +594,16 @@ def _run(model, q, qd, qdd, targets, chunk, threads, out):
             per = -(-min(chunk, -(-N // nthreads)) // _B) * _B       # balanced, a multiple of _B
             futures = [_pool(nthreads).submit(task, lo, min(N, lo + per)) for lo in range(0, N, per)]
             chk = sum(f.result() for f in futures)
-    if chk != 0.0:                            # NaN or inf somewhere: joint_vector names it
+    return chk
+
+
+def _check_finite(model, chk, q, qd, qdd):
+    """A kernel's check sum is 0 unless an input was NaN or ±inf: then joint_vector names which."""
+    if chk != 0.0:
         for x, name in zip((q, qd, qdd), ("q", "qd", "qdd")):
             if x is not None:
                 joint_vector(model, x, name)
         raise InputError("q, qd or qdd contains NaN or infinite values")  # pragma: no cover - found above
-    return batch, res[:6], res[6]
 
 
 def _unflat(buf, batch):
