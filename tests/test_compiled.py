@@ -43,11 +43,6 @@ def assert_same(kin, ref, fields=FIELDS):
         assert err <= TOL * scale, f"{f}: max error {err:.3e} (scale {scale:.3g})"
 
 
-@pytest.fixture(autouse=True)
-def _own_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "lw-compiled"))
-
-
 TREES = [
     dict(n=1, seed=0),
     dict(n=7, seed=1, prismatic_fraction=0.3, fixed_fraction=0.2, post_fraction=0.4),   # branching, all joint kinds

@@ -28,6 +28,7 @@ def test_readme_python_example_runs_and_gives_the_lecture_numbers():
     import numpy as np
 
     np.testing.assert_allclose(ns["fast"].a_WB_B, ns["kin"].a_WB_B, atol=1e-12)
+    np.testing.assert_allclose(ns["kin2"].a_WB_B, ns["kin"].a_WB_B, atol=1e-12)
 
 
 def test_readme_commands(tmp_path, monkeypatch, capsys):

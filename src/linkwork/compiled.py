@@ -77,7 +77,7 @@ LEVELS = {
 _ARG = {"R_WB": "R", "p_WB": "p", "w_WB_B": "w", "v_WB_B": "v", "alpha_WB_B": "al", "a_WB_B": "a"}
 _INPUTS = {"pose": ("q",), "vel": ("q", "qd"), "acc": ("q", "qd", "qdd")}
 #: bump when the generated text changes shape (old cache files are then simply not used)
-_GENERATOR = 1
+_GENERATOR = 2
 
 
 def cache_dir() -> Path | None:
@@ -164,7 +164,8 @@ def _source(model: Model, level: str, snap: float) -> tuple[str, dict]:
     for f in LEVELS[level]:
         shape, exprs = outs[f]
         for idx, e in zip(np.ndindex(shape), exprs):
-            L.append(f"        {_ARG[f]}[k, {', '.join(map(str, idx))}] = {pr.doprint(sympy.sympify(e).xreplace(sub))}")
+            col = int(np.ravel_multi_index(idx, shape))       # results are passed as (N, nb·9) / (N, nb·3)
+            L.append(f"        {_ARG[f]}[k, {col}] = {pr.doprint(sympy.sympify(e).xreplace(sub))}")
     L += ["    return chk", ""]
     t2 = time.perf_counter()
     return "\n".join(L), {"assignments": len(program), "operations": int(ops), "derive_s": t1 - t0,
@@ -245,7 +246,7 @@ class CompiledKinematics:
                 kern = _load(src).kernel
                 nq, nb = self.model.nq, self.model.n_bodies
                 z = np.zeros((1, nq))
-                outs = [np.empty((1, nb, 3, 3) if f == "R_WB" else (1, nb, 3)) for f in LEVELS[level]]
+                outs = [np.empty((1, nb * 9) if f == "R_WB" else (1, nb * 3)) for f in LEVELS[level]]
                 kern(*([z] * len(_INPUTS[level])), *outs, 0, 1)          # compile (or load Numba's cache) now
                 st["compile_s"] = time.perf_counter() - t0
                 st["source"] = src
@@ -286,8 +287,10 @@ class CompiledKinematics:
         res = _out_arrays(prev, shapes, fields)
         flat = [x for x in flat if x is not None]
 
+        rows = [r.reshape(N, r[0].size if N else 0) for r in res]   # kernel indexes (configuration, entry)
+
         def task(lo, hi):
-            return kern(*[_contiguous_rows(x, lo, hi) for x in flat], *res, lo, hi)
+            return kern(*[_contiguous_rows(x, lo, hi) for x in flat], *rows, lo, hi)
 
         _check_finite(model, _parallel(N, chunk, threads, task), q, qd, qdd)
         if out is not None:
@@ -353,7 +356,7 @@ class CompiledKinematics:
             tail = (nb, 3, 3) if f == "R_WB" else (nb, 3)
             if a.shape != batch + tail or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
                 raise InputError(f"out.{f} is not a writeable C-contiguous float64 array of shape {batch + tail}")
-            arrays.append(a.reshape((N,) + tail))
+            arrays.append(a.reshape(N, 9 * nb if f == "R_WB" else 3 * nb))
         return level, batch + (self.model.nq,), N, arrays, self._kernels[level]
 
 
