@@ -139,6 +139,10 @@ def test_out_and_into_reuse_the_arrays():
         ck.into(one, q[0], qd[0])
     with pytest.raises(InputError, match="shape"):
         ck.into(one, q[:2], qd[0], qdd[0])
+    with pytest.raises(InputError, match="shape"):                 # too short for the compiled one-configuration call
+        ck.into(one, q[0], qd[0][:5].copy(), qdd[0])
+    assert_same(ck.into(one, q[4].astype(np.float32), qd[4], qdd[4]),       # other dtypes: the general path
+                lw.kinematics(m, q[4].astype(np.float32).astype(float), qd[4], qdd[4]))
     other = lw.mechanisms.ur5()
     with pytest.raises(InputError, match="earlier call of this compiled model"):
         ck.into(lw.kinematics(other, q[0], qd[0], qdd[0]), q[0], qd[0], qdd[0])

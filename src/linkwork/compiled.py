@@ -45,6 +45,7 @@ depend on ``threads`` or ``chunk``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -77,7 +78,7 @@ LEVELS = {
 _ARG = {"R_WB": "R", "p_WB": "p", "w_WB_B": "w", "v_WB_B": "v", "alpha_WB_B": "al", "a_WB_B": "a"}
 _INPUTS = {"pose": ("q",), "vel": ("q", "qd"), "acc": ("q", "qd", "qdd")}
 #: bump when the generated text changes shape (old cache files are then simply not used)
-_GENERATOR = 2
+_GENERATOR = 3
 
 
 def cache_dir() -> Path | None:
@@ -167,6 +168,20 @@ def _source(model: Model, level: str, snap: float) -> tuple[str, dict]:
             col = int(np.ravel_multi_index(idx, shape))       # results are passed as (N, nb·9) / (N, nb·3)
             L.append(f"        {_ARG[f]}[k, {col}] = {pr.doprint(sympy.sympify(e).xreplace(sub))}")
     L += ["    return chk", ""]
+    # one configuration: (nq,) inputs and (nb, 3, 3) / (nb, 3) results.  Compiled only when first used
+    # (CompiledKinematics._one: for the types below, then no more), as it costs about the kernel's compile again.
+    nb = model.n_bodies
+    outs_ = [_ARG[f] for f in LEVELS[level]]
+    checks = [f"{x}.shape[0] != {nq}" for x in inputs]
+    checks += [f"R.shape[0] != {nb}", "R.shape[1] != 3", "R.shape[2] != 3"] + \
+        [c for a in outs_[1:] for c in (f"{a}.shape[0] != {nb}", f"{a}.shape[1] != 3")]
+    call = [f"{x}.reshape((1, {nq}))" for x in inputs] + \
+        [f"{a}.reshape((1, {nb * 9 if a == 'R' else nb * 3}))" for a in outs_]
+    L += ["", "@numba.njit(cache=True, nogil=True, boundscheck=False, error_model='numpy')",
+          f"def one({', '.join(outs_ + list(inputs))}):",
+          '    """kernel for one configuration; -1.0 when a shape does not fit (nothing is written then)."""',
+          f"    if {' or '.join(checks)}:", "        return -1.0",
+          f"    return kernel({', '.join(call)}, 0, 1)", ""]
     t2 = time.perf_counter()
     return "\n".join(L), {"assignments": len(program), "operations": int(ops), "derive_s": t1 - t0,
                           "print_s": t2 - t1}
@@ -193,15 +208,23 @@ def _load(src: str):
                     os.replace(tmp, path)
                 spec = importlib.util.spec_from_file_location(modname, path)
                 mod = importlib.util.module_from_spec(spec)
-                spec.loader.exec_module(mod)
-                sys.modules[modname] = mod
+                sys.modules[modname] = mod            # before exec: Numba's cache refers to the module by name
+                try:
+                    spec.loader.exec_module(mod)
+                except BaseException:
+                    del sys.modules[modname]
+                    raise
                 return mod
             except OSError:
                 pass
         # no usable cache directory: our own generated text (never user text), compiled in memory
         mod = type(sys)(modname)
-        exec(compile(src.replace("cache=True", "cache=False"), f"<{modname}>", "exec"), mod.__dict__)
         sys.modules[modname] = mod
+        try:
+            exec(compile(src.replace("cache=True", "cache=False"), f"<{modname}>", "exec"), mod.__dict__)
+        except BaseException:
+            del sys.modules[modname]
+            raise
         return mod
 
 
@@ -226,6 +249,7 @@ class CompiledKinematics:
         self.snap = float(snap)
         self.stats: dict = {}
         self._kernels: dict = {}
+        self._ones: dict = {}
         self._lock = threading.Lock()
 
     def __repr__(self) -> str:
@@ -243,7 +267,9 @@ class CompiledKinematics:
             if level not in self._kernels:
                 src, st = _source(self.model, level, self.snap)
                 t0 = time.perf_counter()
-                kern = _load(src).kernel
+                mod = _load(src)
+                kern = mod.kernel
+                self._ones[level] = mod.one
                 nq, nb = self.model.nq, self.model.n_bodies
                 z = np.zeros((1, nq))
                 outs = [np.empty((1, nb * 9) if f == "R_WB" else (1, nb * 3)) for f in LEVELS[level]]
@@ -312,7 +338,23 @@ class CompiledKinematics:
                 raise InputError("out must be the result of an earlier call of this compiled model")
             views = (self,) + self._flat_views(out)
             object.__setattr__(out, "_lw_compiled", views)          # cached on the result itself
-        _, level, shape, N, arrays, kern = views
+        _, level, shape, N, arrays, kern, one = views
+        if one is not None:                       # one configuration: Numba checks the types, `one` the shapes
+            try:
+                if level == "acc" and qdd is not None and qd is not None:
+                    chk = one(q, qd, qdd)
+                elif level == "vel" and qdd is None and qd is not None:
+                    chk = one(q, qd)
+                elif level == "pose" and qd is None and qdd is None:
+                    chk = one(q)
+                else:
+                    chk = -1.0
+            except TypeError:                     # not float64 C-contiguous 1-D arrays: the general path
+                chk = -1.0
+            if chk == 0.0:
+                return out
+            if chk != -1.0:
+                _check_finite(self.model, chk, q, qd, qdd)
         if level == "acc" and qdd is not None and qd is not None:
             xs = (q, qd, qdd)
         elif level == "vel" and qdd is None and qd is not None:
@@ -341,6 +383,18 @@ class CompiledKinematics:
             raise InputError(f"{name} has shape {x.shape}; out was made for inputs of shape {shape}") from None
         return x.reshape(N, shape[-1])
 
+    def _one(self, level: str):
+        """The one-configuration entry of ``level``, compiled for float64 C arrays only (other types: TypeError)."""
+        fn = self._ones[level]
+        with self._lock:
+            if not fn.signatures:
+                import numba
+
+                c1, c2, c3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
+                fn.compile(tuple([c3] + [c2] * (len(LEVELS[level]) - 1) + [c1] * len(_INPUTS[level])))
+                fn.disable_compile()
+        return fn
+
     def _flat_views(self, out: Kinematics):
         present = [f for f in LEVELS["acc"] if getattr(out, f) is not None]
         level = next((lv for lv, fs in LEVELS.items() if list(fs) == present), None)
@@ -357,7 +411,8 @@ class CompiledKinematics:
             if a.shape != batch + tail or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
                 raise InputError(f"out.{f} is not a writeable C-contiguous float64 array of shape {batch + tail}")
             arrays.append(a.reshape(N, 9 * nb if f == "R_WB" else 3 * nb))
-        return level, batch + (self.model.nq,), N, arrays, self._kernels[level]
+        one = functools.partial(self._one(level), *[getattr(out, f) for f in LEVELS[level]]) if batch == () else None
+        return level, batch + (self.model.nq,), N, arrays, self._kernels[level], one
 
 
 _COMPILED: "weakref.WeakKeyDictionary[Model, CompiledKinematics]" = weakref.WeakKeyDictionary()
