@@ -9,6 +9,8 @@ column             what is timed
 lw.fast            ``linkwork.fast.fast_kinematics`` (compiled kernel, all cores) / ``fast_jacobian``
 lw.fast 1 thr      the same on one thread
 lw.fast out=       the same writing into the arrays of a previous result (no allocation)
+lw.compiled        ``lw.compile_kinematics(model)(q, …)``: a kernel generated for the robot (UR5 only: ~90 s
+                   to compile for Talos); ``out=``: into a previous result (N = 1: ``into``, the lean entry)
 lw.kinematics      the reference NumPy recursion (``lw.kinematics`` / ``lw.jacobian``), batched
 pin loop           Pinocchio called once per configuration from a Python loop:
                    pose ``framesForwardKinematics``; vel ``forwardKinematics(q, v)``;
@@ -161,6 +163,31 @@ def lw_fast(robot: Robot, threads=None, reuse=False):
         return make
 
     return {k: level(k) for k in (LEVELS if not reuse else LEVELS[:3])}
+
+
+COMPILED_MAX_BODIES = 20        # compile_kinematics costs ~3 s for a 6-joint arm but ~90 s for Talos (61 bodies)
+
+
+def lw_compiled(robot: Robot, reuse=False):
+    """``compile_kinematics(model)``: a kernel generated for the robot (compiled once, untimed, before the runs)."""
+    if robot.nb > COMPILED_MAX_BODIES:
+        raise RuntimeError(f"not run for {robot.nb} bodies (compiling takes minutes; see docs/performance.md)")
+    ck = lw.compile_kinematics(robot.model)
+
+    def level(kind):
+        def make(q, qd, qdd):
+            args = {"pose": (q,), "vel": (q, qd), "acc": (q, qd, qdd)}[kind]
+            held = ck(*args)
+            if not reuse:
+                return lambda: ck(*args)
+            if len(q) == 1:                                   # one configuration: the lean entry
+                one = ck(*[a[0] for a in args])
+                rows = [np.ascontiguousarray(a[0]) for a in args]
+                return lambda: ck.into(one, *rows)
+            return lambda: ck(*args, out=held)
+        return make
+
+    return {k: level(k) for k in LEVELS[:3]}
 
 
 def lw_ref(robot: Robot):
@@ -328,6 +355,8 @@ PEERS = [
     ("lw.fast", lambda rb: lw_fast(rb), False),
     ("lw.fast 1 thr", lambda rb: lw_fast(rb, threads=1), False),
     ("lw.fast out=", lambda rb: lw_fast(rb, reuse=True), False),
+    ("lw.compiled", lambda rb: lw_compiled(rb), False),
+    ("lw.compiled out=", lambda rb: lw_compiled(rb, reuse=True), False),
     ("lw.kinematics", lw_ref, "ref"),
     ("pin loop", lambda rb: pin_loop(rb), "pin"),
     ("pin loop +EE", lambda rb: pin_loop(rb, "ee"), "pin"),
@@ -475,10 +504,12 @@ def tables(results, robots, batches):
                     if r and "slices" in r[2]:
                         remarks.add(f"† {r[2]}")
                 out.append(f"| {n:,} | " + " | ".join(cells) + " |")
-            base = {n: results.get((rname, kind, n, "lw.fast")) for n in batches}
             ratio_cols = [c for c in RATIO_TO if c in cols]
-            if ratio_cols:
-                out.append("\nspeed-up of lw.fast (peer time / lw.fast time):\n")
+            for mine in ("lw.fast", "lw.compiled out="):
+                base = {n: results.get((rname, kind, n, mine)) for n in batches}
+                if not ratio_cols or not any(base.values()):
+                    continue
+                out.append(f"\nspeed-up of {mine} (peer time / {mine} time):\n")
                 out.append("| N | " + " | ".join(ratio_cols) + " |")
                 out.append("|---:|" + "---:|" * len(ratio_cols))
                 for n in batches:
@@ -521,7 +552,8 @@ def plots(results, robots, batches, by_batch, by_bodies, img_dir: Path):
 
     img_dir.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, len(robots), figsize=(6.2 * len(robots), 4.6), squeeze=False)
-    style = {"lw.fast": "o-", "lw.fast 1 thr": "o--", "lw.fast out=": "o:", "lw.kinematics": "s-",
+    style = {"lw.fast": "o-", "lw.fast 1 thr": "o--", "lw.fast out=": "o:", "lw.compiled": "P-",
+             "lw.compiled out=": "P:", "lw.kinematics": "s-",
              "pin loop": "^-", "pin loop +EE": "^--", "pin loop same": "^:", "pin rnea ∥2": "v-", "pk": "D-", "rtb": "x-"}
     for ax, (rname, robot) in zip(axes[0], robots.items()):
         for c in COLS:

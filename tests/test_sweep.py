@@ -75,7 +75,7 @@ def children() -> set:
 
 
 # ============================================================== in-process: trees
-@pytest.mark.parametrize("engine", ["fast", "numpy"])
+@pytest.mark.parametrize("engine", ["fast", "compiled", "numpy"])
 def test_tree_in_process_equals_kinematics(engine):
     q, qd, qdd = ur5_state(5000)
     res = sweep(UR5_TOOL, q, qd=qd, qdd=qdd, outputs=["q", *KIN_FIELDS, "link6", "tool0"], chunk=1234,

@@ -147,7 +147,7 @@ class _Plan:
     kind: str                   # "tree" or "loop"
     fields: tuple
     bodies: tuple | None        # body indices along the body axis of the kinematics fields (None: all)
-    engine: str                 # "fast" or "numpy"
+    engine: str                 # "fast", "compiled" or "numpy"
     threads: int | None
     input_names: tuple
     rate_order: int             # 0 none, 1 qd, 2 qd and qdd
@@ -348,12 +348,17 @@ def _system_from(payload: bytes, token: str):
 def _tree_kin(tree: Model, plan: _Plan, q, qd, qdd, reuse: dict | None = None) -> Kinematics:
     """The tree's kinematics of a chunk.  ``reuse`` (in-process only, where a chunk's results are
     copied out before the next one runs): the previous chunk's arrays, overwritten (no allocation)."""
-    if plan.engine == "fast":
-        from .fast import fast_kinematics
-
+    if plan.engine in ("fast", "compiled"):
         key = (tree, q.shape, qd is None, qdd is None)
         out = reuse.get(key) if reuse is not None else None
-        kin = fast_kinematics(tree, q, qd, qdd, threads=plan.threads, out=out)
+        if plan.engine == "compiled":                 # generated for this model: compiled once per process
+            from .compiled import compile_kinematics
+
+            kin = compile_kinematics(tree)(q, qd, qdd, threads=plan.threads, out=out)
+        else:
+            from .fast import fast_kinematics
+
+            kin = fast_kinematics(tree, q, qd, qdd, threads=plan.threads, out=out)
         if reuse is not None:
             reuse.clear()
             reuse[key] = kin
@@ -1063,7 +1068,9 @@ def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = 
     ``guess`` (the start, selecting the assembly mode; default the home),
     ``warm_start`` (retry failed samples from their assembled neighbours, see the
     module doc), ``tol``, ``max_iter`` as for :func:`linkwork.solve`.  ``engine``:
-    ``"auto"``, ``"fast"`` (Numba; ImportError without it) or ``"numpy"``;
+    ``"auto"``, ``"fast"`` (Numba; ImportError without it), ``"compiled"`` (a kernel generated for the
+    model by :func:`linkwork.compile_kinematics`: seconds to compile once per process, then 2–3× faster
+    on large sweeps) or ``"numpy"``;
     ``threads``: the kernel's threads (default: every core in-process, 1 per task
     on a cluster).
 
@@ -1097,8 +1104,8 @@ def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = 
                           CHUNK_LOOP if chunk is None else chunk, "chunk")
     n_workers = _positive_int(n_workers, "n_workers")
     threads = _positive_int(threads, "threads", allow_none=True)
-    if engine not in ("auto", "fast", "numpy"):
-        raise InputError(f"engine must be 'auto', 'fast' or 'numpy', got {engine!r}")
+    if engine not in ("auto", "fast", "compiled", "numpy"):
+        raise InputError(f"engine must be 'auto', 'fast', 'compiled' or 'numpy', got {engine!r}")
     if engine == "auto":
         import importlib.util
 
