@@ -44,8 +44,8 @@ import time
 import numpy as np
 
 import linkwork as lw
-from benchmarks.bench_peers import ROBOTS, ROOT, Robot, erd_robots_dir, header, median_time, pin_loop, pin_parallel, \
-    quiet
+from benchmarks.bench_peers import ROBOTS, Robot, erd_robots_dir, header, median_time, pin_loop, pin_parallel, \
+    quiet, write_docs
 
 ROUNDS = 3
 REPEATS = 3
@@ -162,18 +162,6 @@ def report(rounds, singles, batches, rb, merged, ck, t_ck):
     return "\n".join(L)
 
 
-def write_docs(text: str):
-    doc = ROOT / "docs" / "performance.md"
-    start, end = "<!-- compiled:start -->", "<!-- compiled:end -->"
-    body = doc.read_text()
-    if start not in body:
-        body += f"\n{start}\n{end}\n"
-    pre, rest = body.split(start, 1)
-    _, post = rest.split(end, 1)
-    doc.write_text(pre + start + "\n" + text + "\n" + end + post)
-    print(f"wrote {doc}")
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one round, small batches (a smoke run)")
@@ -199,7 +187,7 @@ def main(argv=None):
     text = report(rounds, singles, batches, rb, merged, ck, t_ck)
     print(text)
     if args.docs:
-        write_docs(text)
+        write_docs(text, "compiled")
 
 
 if __name__ == "__main__":

@@ -620,9 +620,10 @@ def header():
             + ", ".join(parts))
 
 
-def write_docs(text: str):
+def write_docs(text: str, tag: str = "results"):
+    """Replace the text between ``<!-- tag:start -->`` and ``<!-- tag:end -->`` in docs/performance.md."""
     doc = ROOT / "docs" / "performance.md"
-    start, end = "<!-- results:start -->", "<!-- results:end -->"
+    start, end = f"<!-- {tag}:start -->", f"<!-- {tag}:end -->"
     body = doc.read_text() if doc.exists() else f"# Performance\n\n{start}\n{end}\n"
     if start not in body:
         body += f"\n{start}\n{end}\n"
