@@ -620,6 +620,19 @@ def test_sweep_grid_and_the_progress_bar(tmp_path, capsys):
     assert quiet.getvalue() == ""
 
 
+@pytest.mark.parametrize("engine", ["compiled", "numpy"])
+def test_sweep_engines_give_the_same_tree(tmp_path, capsys, engine):
+    base = ["sweep", "planar_3r", "--range", "theta2=0:90:5", "theta3=-30:30:3", "--deg", "--rates", "theta1=1",
+            "--output", "tool", "--quiet"]
+    run_main(base + ["-o", str(tmp_path / "a.csv"), "--engine", "fast"], capsys)
+    run_main(base + ["-o", str(tmp_path / "b.csv"), "--engine", engine], capsys)
+    with open(tmp_path / "a.csv") as fa, open(tmp_path / "b.csv") as fb:
+        ra, rb = list(csv.DictReader(fa)), list(csv.DictReader(fb))
+    assert len(ra) == len(rb) == 15
+    for x, y in zip(ra, rb):
+        np.testing.assert_allclose([float(x[k]) for k in x], [float(y[k]) for k in x], rtol=0, atol=1e-12)
+
+
 def test_sweep_in_a_subprocess_tree_and_no_bar(tmp_path):
     r = subprocess_run(["sweep", "planar_3r", "--range", "theta2=0:90:4", "--deg", "--set", "theta1=90",
                         "--output", "tool", "-o", "arm.csv"], cwd=tmp_path)

@@ -896,6 +896,9 @@ def _configure_sweep(p: argparse.ArgumentParser) -> None:
                    help="run the chunks on Dask: 'local' (a local cluster of --workers processes, closed at the "
                         "end) or a scheduler address such as tcp://host:8786 (needs linkwork's 'dist' extra)")
     p.add_argument("--workers", type=int, metavar="N", help="worker processes of --scheduler local (default 2)")
+    p.add_argument("--engine", choices=("auto", "fast", "compiled", "numpy"), default="auto",
+                   help="how a tree's kinematics is computed: 'fast' (Numba kernel), 'compiled' (a kernel generated "
+                        "for the model: seconds to compile once, then faster), 'numpy' (reference); default 'auto'")
     p.add_argument("--plot", metavar="PICTURE", help="also plot the histories (one range) or the workspace (several)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -1031,7 +1034,7 @@ def _run_chunked_sweep(args, ctx: _Loaded, ranges, fixed, rates, outputs, N: int
     prog = report.Progress(N, enabled=not args.quiet, label=f"{PROG} sweep ")
     res = sweep(ctx.mech, spec, qd=rates, outputs=fields, chunk=chunk, scheduler=args.scheduler,
                 n_workers=args.workers or 2, out_dir=args.out_dir, progress=prog, guess=guess, warm_start=False,
-                overwrite=True)
+                overwrite=True, engine=args.engine)
     header = list(ctx.q_names)
     for o in outputs:
         header += [f"{o}.x", f"{o}.y", f"{o}.z"]
