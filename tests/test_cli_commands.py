@@ -620,6 +620,22 @@ def test_sweep_grid_and_the_progress_bar(tmp_path, capsys):
     assert quiet.getvalue() == ""
 
 
+def test_solve_lists_the_driven_distances_as_actuated_coordinates(capsys):
+    lengths = {f"l{i}": 1.0 + 0.01 * i for i in range(1, 7)}
+    args = ["solve", "stewart_gough_ss", "--set", *[f"{k}={v}" for k, v in lengths.items()],
+            "--rates", *[f"{k}={0.1 if k == 'l1' else 0.0}" for k in lengths]]
+    doc = run_json(args)
+    sol = lw.solve(lw.io.load_mechanism("stewart_gough_ss"), lengths)
+    for k, v in lengths.items():
+        c = coord(doc, k)
+        assert c["role"] == "actuated" and c["q"] == pytest.approx(v, abs=1e-12) and c["unit"] == "m"
+    assert coord(doc, "l1")["qd"] == pytest.approx(0.1) and coord(doc, "l2")["qd"] == 0.0
+    np.testing.assert_allclose(coord(doc, "pz")["q"], sol.q["pz"], atol=1e-10)
+    text = run_main(args, capsys).out
+    assert text.splitlines()[0].startswith("stewart_gough_ss: closed loops (6 driven distance(s))")
+    assert re.search(r"^\s+l6\s+B6-P6\s+P\s+actuated\s+1\.060000", text, re.M), text
+
+
 @pytest.mark.parametrize("engine", ["compiled", "numpy"])
 def test_sweep_engines_give_the_same_tree(tmp_path, capsys, engine):
     base = ["sweep", "planar_3r", "--range", "theta2=0:90:5", "theta3=-30:30:3", "--deg", "--rates", "theta1=1",

@@ -109,6 +109,9 @@ class _Loaded:
             parts.append(f"cut at {', '.join(j.name for j in self.lm.cut_joints)}")
         if self.mech.distances:
             parts.append(f"{len(self.mech.distances)} distance constraint(s)")
+        driven = getattr(self.mech, "driven_distances", {})
+        if driven:
+            parts.append(f"{len(driven)} driven distance(s)")
         what = f"closed loops ({'; '.join(parts)})" if self.closed else "a tree (no loops)"
         name = self.mech.name if self.mech.name == self.source else f"{self.mech.name} ({self.source})"
         return f"{name}: {what}; {len(self.q_names)} coordinates"
@@ -324,6 +327,11 @@ def _coordinates(ctx: _Loaded, q_tree, qd_tree=None, qdd_tree=None, cut_values=N
             vals = np.atleast_1d(np.asarray(cut_values[j.name], dtype=float))
             for c, k, v in zip(j.coord_names, _COMPOSITE_KINDS[j.type], vals):
                 out.append(report.coordinate_entry(c, j.name, k, "cut", v))
+    for name, (pa, pb) in getattr(ctx.mech, "driven_distances", {}).items():    # a length between two points
+        i = col[name]
+        out.append(report.coordinate_entry(
+            name, f"{pa}-{pb}", "P", roles(name) if roles else "input", q_tree[..., i],
+            None if qd_tree is None else qd_tree[..., i], None if qdd_tree is None else qdd_tree[..., i]))
     return out
 
 
