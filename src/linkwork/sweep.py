@@ -1069,7 +1069,7 @@ def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = 
     ``warm_start`` (retry failed samples from their assembled neighbours, see the
     module doc), ``tol``, ``max_iter`` as for :func:`linkwork.solve`.  ``engine``:
     ``"auto"``, ``"fast"`` (Numba; ImportError without it), ``"compiled"`` (a kernel generated for the
-    model by :func:`linkwork.compile_kinematics`: seconds to compile once per process, then 2–3× faster
+    model by :func:`linkwork.compile_kinematics`: seconds to compile once per process, then ~2× faster
     on large sweeps) or ``"numpy"``;
     ``threads``: the kernel's threads (default: every core in-process, 1 per task
     on a cluster).
