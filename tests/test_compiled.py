@@ -166,6 +166,11 @@ def test_bad_input_is_named():
         ck(q, bad, q)
     with pytest.raises(InputError, match="q"):
         ck.into(ck(q[0]), np.array([0.0, np.inf, 0.0]))
+    with pytest.raises(InputError, match="qdd"):                   # one configuration: the typed entry's path
+        ck(q[0], q[0], np.array([0.0, 0.0, -np.inf]))
+    single = ck(np.array([0.1, 0.2, 0.3]), np.array([1.0, -1.0, 0.5]))
+    assert single.R_WB.flags.writeable and single.v_WB_B.shape == (m.n_bodies, 3)
+    assert_same(single, lw.kinematics(m, [0.1, 0.2, 0.3], [1.0, -1.0, 0.5]))
     with pytest.raises(InputError, match="qdd was given without qd"):
         ck(q, None, q)
     with pytest.raises(InputError):

@@ -250,6 +250,7 @@ class CompiledKinematics:
         self.stats: dict = {}
         self._kernels: dict = {}
         self._ones: dict = {}
+        self._typed: set = set()                  # levels whose one-configuration entry is compiled
         self._lock = threading.Lock()
 
     def __repr__(self) -> str:
@@ -298,6 +299,10 @@ class CompiledKinematics:
             threads = _check_int(threads, "threads")
         level = "pose" if qd is None else ("vel" if qdd is None else "acc")
         kern = self.kernel(level)
+        if out is None and q.ndim == 1 and all(x is None or x.shape == q.shape for x in (qd, qdd)):
+            got = self._single(level, q, qd, qdd)     # one configuration: one buffer, the typed entry
+            if got is not None:
+                return got
         fields = LEVELS[level]
         nb, nq = model.n_bodies, model.nq
         batch, N, flat = _flatten(q, qd, qdd, nq)
@@ -383,9 +388,29 @@ class CompiledKinematics:
             raise InputError(f"{name} has shape {x.shape}; out was made for inputs of shape {shape}") from None
         return x.reshape(N, shape[-1])
 
+    def _single(self, level, q, qd, qdd):
+        """One configuration into one new buffer (the fields are contiguous views of it); None if not applicable."""
+        nb = self.model.n_bodies
+        fields = LEVELS[level]
+        buf = np.empty(nb * (9 + 3 * (len(fields) - 1)))
+        views, k = [], 0
+        for f in fields:
+            n = nb * (9 if f == "R_WB" else 3)
+            views.append(buf[k:k + n].reshape((nb, 3, 3) if f == "R_WB" else (nb, 3)))
+            k += n
+        xs = [x if x.flags.c_contiguous else np.ascontiguousarray(x) for x in (q, qd, qdd) if x is not None]
+        chk = self._one(level)(*views, *xs)
+        if chk == -1.0:
+            return None
+        if chk != 0.0:
+            _check_finite(self.model, chk, q, qd, qdd)
+        return Kinematics(self.model, *views)
+
     def _one(self, level: str):
         """The one-configuration entry of ``level``, compiled for float64 C arrays only (other types: TypeError)."""
         fn = self._ones[level]
+        if level in self._typed:
+            return fn
         with self._lock:
             if not fn.signatures:
                 import numba
@@ -393,6 +418,7 @@ class CompiledKinematics:
                 c1, c2, c3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
                 fn.compile(tuple([c3] + [c2] * (len(LEVELS[level]) - 1) + [c1] * len(_INPUTS[level])))
                 fn.disable_compile()
+            self._typed.add(level)
         return fn
 
     def _flat_views(self, out: Kinematics):
