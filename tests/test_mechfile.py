@@ -213,7 +213,7 @@ def _doc_examples():
 
 def test_documented_examples_load():
     ex = _doc_examples()
-    assert set(ex) == {"planar 3R", "four_bar", "3-RPS"}
+    assert set(ex) == {"planar 3R", "four_bar", "3-RPS", "pendulum with a tool frame"}
 
 
 def test_documented_serial_arm_is_the_planar_3r():

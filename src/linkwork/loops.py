@@ -190,6 +190,9 @@ class Mechanism:
         self.bodies: list[str] = ["ground"]
         self.joints: list[_Joint] = []
         self.points: dict[str, tuple[str, np.ndarray]] = {}
+        #: orientations R_BF of the named points whose frame is not aligned with their body's
+        #: (absent: identity); see :meth:`point_rotation`
+        self.point_R: dict[str, np.ndarray] = {}
         self.distances: list[tuple[str, str, object, str]] = []
         self.driven_distances: dict[str, tuple[str, str]] = {}
         self.point_frames: dict[str, tuple[tuple, int, str]] = {}
@@ -286,13 +289,39 @@ class Mechanism:
         self._compiled.clear()
         return self
 
-    def add_point(self, name: str, body: str, xyz) -> "Mechanism":
-        """Name a point fixed on ``body`` at ``xyz`` (body frame)."""
+    def add_point(self, name: str, body: str, xyz, *, R=None, rpy=None) -> "Mechanism":
+        """Name a point fixed on ``body`` at ``xyz`` (body frame) — a named frame F if it has an orientation.
+
+        ``R`` (3×3, R_BF: columns = F's axes in the body frame; orthonormal, det +1) or
+        ``rpy`` (roll, pitch, yaw: R = R_z(yaw) R_y(pitch) R_x(roll)) orient the point's
+        frame F on the body; give one or neither (identity).  The compiled tree model names
+        the point as a frame (R_BF, p_BF), so :func:`linkwork.points.frame_kinematics` of it
+        gives F's orientation and its motion expressed in F.  ``points[name]`` stays
+        ``(body, xyz)``; a non-identity orientation is kept in :attr:`point_R`
+        (:meth:`point_rotation` gives it, identity included).  Returns ``self``.
+        """
+        where = f"point {name!r}"
         if name in self.points or name in self.bodies:
             raise ModelError(f"a point or body named {name!r} already exists")
-        self.points[name] = (body, _as_vec(xyz, f"point {name!r}"))
+        xyz = _as_vec(xyz, where)
+        Rm = _as_rot(R, rpy, where)
+        if Rm.dtype != object:
+            if not np.all(np.isfinite(Rm)):
+                raise ModelError(f"{where}: rotation has non-finite entries")
+            if np.abs(Rm @ Rm.T - np.eye(3)).max() > 1e-9 or np.linalg.det(Rm) < 0:
+                raise ModelError(f"{where}: rotation is not orthonormal with det +1: {Rm.tolist()}")
+        self.points[name] = (body, xyz)
+        if not _is_identity(Rm, np.zeros(3)):
+            self.point_R[name] = Rm
         self._compiled.clear()
         return self
+
+    def point_rotation(self, name: str) -> np.ndarray:
+        """R_BF of a named point's frame in its body's frame (identity unless the point was oriented)."""
+        if name not in self.points:
+            raise InputError(f"no point named {name!r}; points are {list(self.points)}")
+        R = getattr(self, "point_R", {}).get(name)
+        return np.eye(3) if R is None else R
 
     def add_distance(self, point_a: str, point_b: str, distance=None, name: str | None = None, *,
                      actuated: bool = False) -> "Mechanism":
@@ -618,10 +647,11 @@ class LoopModel:
             if body in mech.bodies or body in mech.points:
                 raise ModelError(f"driven distance {dname!r}: its virtual body {body!r} clashes with a body or point")
             b.add_body(body, "ground", "P", q_name=dname, axis=(0, 0, 1))
+        point_R = getattr(mech, "point_R", {})
         for pname, (body, xyz) in mech.points.items():
             if body not in reached:
                 raise ModelError(f"point {pname!r} is on unknown body {body!r}")
-            b.add_frame(pname, body, xyz=xyz)
+            b.add_frame(pname, body, xyz=xyz, R=point_R.get(pname))
         tree = b.build()
         cut = [j for j in mech.joints if j not in order]
         rows: list[_Row] = []
@@ -1493,7 +1523,8 @@ class LoopSolution:
         return out
 
     def pose(self, name: str):
-        """(R_WF (..., 3, 3), p_WF (..., 3)) of a body, a named point (R = I) or a point frame."""
+        """(R_WF (..., 3, 3), p_WF (..., 3)) of a body, a named point (R_WF = R_WB R_BF; R_BF = I unless
+        the point was given an orientation) or a point frame."""
         if name in self.model.mechanism.point_frames:
             f = _point_frame_pose(self.model, self.kinematics, name)
             return f.R, f.p
@@ -1800,22 +1831,31 @@ class LoopMotion:
         return point_kinematics(self.kinematics, f.body, f.p_BF, expressed_in=expressed_in)
 
     def frame(self, name: str):
-        """A :class:`linkwork.platform.PointFrame` (R, p, ω, α, …) of a point frame or body."""
+        """A :class:`linkwork.platform.PointFrame` (R, p, ω, α, …) of a point frame, a body or a
+        named point (its frame R_WB R_BF, see :meth:`Mechanism.add_point`)."""
         from .platform import PointFrame
 
         if name in self.solution.model.mechanism.point_frames:
             return _point_frame_pose(self.solution.model, self.kinematics, name,
                                      2 if self.qdd_tree is not None else 1)
         kin = self.kinematics
-        b = kin.index(name)
-        R = kin.R_WB[..., b, :, :]
+        if name in self.solution.model.mechanism.points and name not in kin.model.names:
+            f = self.solution.model.tree.frame(name)
+            b = f.body
+            pk = point_kinematics(kin, b, f.p_BF)
+            p, v, a = pk.p, pk.v, pk.a
+            R = kin.R_WB[..., b, :, :] @ f.R_BF
+        else:
+            b = kin.index(name)
+            R = kin.R_WB[..., b, :, :]
+            p, v = kin.p_WB[..., b, :], kin.v_WB_W[..., b, :]
+            a = None if kin.a_WB_W is None else kin.a_WB_W[..., b, :]
         w = kin.w_WB_W[..., b, :]
         Rd = _skew(w) @ R
         Rdd = None
         if kin.alpha_WB_W is not None:
             Rdd = (_skew(kin.alpha_WB_W[..., b, :]) + _skew(w) @ _skew(w)) @ R
-        return PointFrame(R, kin.p_WB[..., b, :], Rd, kin.v_WB_W[..., b, :], Rdd,
-                          None if kin.a_WB_W is None else kin.a_WB_W[..., b, :])
+        return PointFrame(R, p, Rd, v, Rdd, a)
 
 
 def _skew(w):

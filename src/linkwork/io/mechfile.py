@@ -86,7 +86,7 @@ _TOP_KEYS = ("mechanism", "parameters", "body", "joint", "point", "constraint", 
 _MECH_KEYS = ("name", "actuated", "cut", "output", "output_coords", "virtual")
 _JOINT_KEYS = ("name", "type", "parent", "child", "xyz", "rpy", "R", "child_xyz", "child_rpy", "child_R",
                "axis", "axes", "limits")
-_POINT_KEYS = ("name", "body", "xyz")
+_POINT_KEYS = ("name", "body", "xyz", "R", "rpy")
 _CONSTRAINT_KEYS = {"distance": ("type", "name", "points", "distance", "actuated")}
 _FRAME_KEYS = ("name", "points", "x_point", "x_sense")
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
@@ -564,7 +564,11 @@ class _Reader:
             if pn in m.bodies:
                 raise self.err(path + ("name",), f"point name {pn!r} is also a body's name")
             xyz = self.vector(path + ("xyz",), pt["xyz"]) if "xyz" in pt else np.zeros(3)
-            m.add_point(pn, body, xyz)
+            R = self.rotation(path, pt, "R", "rpy")
+            try:
+                m.add_point(pn, body, xyz, R=R)
+            except ModelError as e:
+                raise self.err(path, _strip(str(e), f"point {pn!r}: ")) from None
 
         # ---- constraints
         for k, ct in enumerate(self.array_of_tables(data, "constraint"), start=1):
@@ -802,7 +806,9 @@ def mechanism_from_model(model: Model, name: str = "mechanism") -> Mechanism:
     T_PJ; a post placement T_MB becomes the child-side placement T_CJ = T_MB⁻¹
     (R_CJ = R_MBᵀ, p_CJ = −R_MBᵀ p_MB).  Composite joints are already expanded in
     a model, so their intermediate bodies (``name__1`` …) appear.  Named frames
-    become points (their orientation R_BF is dropped).  Every R/P joint is actuated.
+    become points that keep their placement: p_BF as the point's ``xyz`` and R_BF as its
+    orientation (:meth:`Mechanism.add_point`; the compiled tree names the same frames).
+    Every R/P joint is actuated.
     """
     if not isinstance(model, Model):
         raise ModelError(f"mechanism_from_model expects a Model, got {type(model).__name__}")
@@ -830,7 +836,7 @@ def mechanism_from_model(model: Model, name: str = "mechanism") -> Mechanism:
         # the model's axes are unit already; keep them bit for bit
         m.joints[-1] = dataclasses.replace(m.joints[-1], axes=(np.array(model.axis[i]),))
     for fname, f in model.frames.items():
-        m.add_point(fname, model.names[f.body], f.p_BF)
+        m.add_point(fname, model.names[f.body], f.p_BF, R=f.R_BF)
     m.actuated = [j.name for j in m.joints if j.type in ("R", "P")]
     return m
 
@@ -945,8 +951,11 @@ def dump_mechanism(mechanism: Mechanism, header: str | None = None) -> str:
                 out.append(f"axis = {_vec(j.axes[0], w)}")
         if j.limits is not None:
             out.append(f"limits = [{_num(j.limits[0], w, True)}, {_num(j.limits[1], w, True)}]")
+    point_R = getattr(m, "point_R", {})
     for pn, (body, xyz) in m.points.items():
         out += ["", "[[point]]", f"name = {_str(pn)}", f"body = {_str(body)}", f"xyz = {_vec(xyz, f'point {pn!r}')}"]
+        if pn in point_R and not _is_eye(point_R[pn]):
+            out.append(f"R = {_mat(point_R[pn], f'point {pn!r}', 4)}")
     for pa, pb, dist, label in m.distances:
         out += ["", "[[constraint]]", 'type = "distance"']
         if label != f"|{pa}-{pb}|":
@@ -999,8 +1008,8 @@ def _eq(a, b, tol: float) -> bool:
 
 def mechanism_differences(a: Mechanism, b: Mechanism, tol: float = 0.0) -> list:
     """What differs between two mechanisms (empty if equal): name, joints (type, parent, child,
-    both placements, axes, limits — numbers to within ``tol``, exactly by default), points,
-    distances, point frames, actuated, cut, output, output_coords and home."""
+    both placements, axes, limits — numbers to within ``tol``, exactly by default), points (body,
+    position, orientation), distances, point frames, actuated, cut, output, output_coords and home."""
     d = []
     for attr in ("name", "bodies", "actuated", "cut", "output", "output_coords"):
         va, vb = getattr(a, attr), getattr(b, attr)
@@ -1030,6 +1039,9 @@ def mechanism_differences(a: Mechanism, b: Mechanism, tol: float = 0.0) -> list:
             (ba, pa), (bb, pb) = a.points[n], b.points[n]
             if ba != bb or not _eq(pa, pb, tol):
                 d.append(f"point {n!r}: {ba} {np.asarray(pa).tolist()} != {bb} {np.asarray(pb).tolist()}")
+            Ra, Rb = a.point_rotation(n), b.point_rotation(n)
+            if not _eq(Ra, Rb, tol):
+                d.append(f"point {n!r} R: {np.asarray(Ra).tolist()} != {np.asarray(Rb).tolist()}")
     if len(a.distances) != len(b.distances):
         d.append(f"distances: {len(a.distances)} != {len(b.distances)} constraints")
     else:
