@@ -26,7 +26,8 @@ result, like Pinocchio's ``data``), the plain call, and ``fast_kinematics``,
 against one ``forwardKinematics`` call.
 
 The whole measurement is run ``ROUNDS`` times (3); the tables give the median of the
-rounds (each round's figure is itself a median of ``REPEATS`` timed calls) and the
+rounds (each round's figure is itself the median of at least ``REPEATS`` timed calls, short
+calls repeated within ``BUDGET`` seconds, up to 2000 times) and the
 range over rounds; speed-ups are medians of the per-round ratios (each ratio from
 figures measured in the same round).  Pinocchio's loop is timed on 2,000
 configurations (its cost per configuration does not depend on N).
@@ -49,6 +50,8 @@ from benchmarks.bench_peers import ROBOTS, Robot, erd_robots_dir, header, median
 
 ROUNDS = 3
 REPEATS = 3
+#: seconds of repeated calls per figure (short calls are repeated up to 2000 times: medians of many)
+BUDGET = 0.5
 BATCHES = (1_000, 100_000, 1_000_000)
 PIN_SAMPLE = 2_000
 TARGETS = {"pin loop": 10.0, "pin rnea ∥2": 2.0}          # issue 5: ≥ 10× the loop, ≥ 2× rneaInParallel(2)
@@ -76,9 +79,9 @@ def one_round(rb, merged, ck, ck7, batches, rng):
     r = {}
     pin_acc = pin_loop(rb)["acc"]
     pin_ee = pin_loop(rb, "ee")["acc"]
-    t = median_time(pin_acc(Q[:PIN_SAMPLE], QD[:PIN_SAMPLE], QDD[:PIN_SAMPLE]))
+    t = median_time(pin_acc(Q[:PIN_SAMPLE], QD[:PIN_SAMPLE], QDD[:PIN_SAMPLE]), budget=BUDGET)
     r["pin loop"] = {n: 1e6 * t / PIN_SAMPLE for n in batches}
-    t = median_time(pin_ee(Q[:PIN_SAMPLE], QD[:PIN_SAMPLE], QDD[:PIN_SAMPLE]))
+    t = median_time(pin_ee(Q[:PIN_SAMPLE], QD[:PIN_SAMPLE], QDD[:PIN_SAMPLE]), budget=BUDGET)
     r["pin loop +EE"] = {n: 1e6 * t / PIN_SAMPLE for n in batches}
     par = pin_parallel(rb, 2)["acc"]
     r["pin rnea ∥2"] = {}
@@ -86,17 +89,17 @@ def one_round(rb, merged, ck, ck7, batches, rng):
         {}, {}, {}, {}, {}
     for n in batches:
         q, qd, qdd = Q[:n], QD[:n], QDD[:n]
-        r["pin rnea ∥2"][n] = 1e6 * median_time(par(q, qd, qdd), REPEATS) / n
-        r["lw.compiled"][n] = 1e6 * median_time(lambda: ck(q, qd, qdd), REPEATS) / n
+        r["pin rnea ∥2"][n] = 1e6 * median_time(par(q, qd, qdd), REPEATS, budget=BUDGET) / n
+        r["lw.compiled"][n] = 1e6 * median_time(lambda: ck(q, qd, qdd), REPEATS, budget=BUDGET) / n
         held = ck(q, qd, qdd)
-        r["lw.compiled out="][n] = 1e6 * median_time(lambda: ck(q, qd, qdd, out=held), REPEATS) / n
+        r["lw.compiled out="][n] = 1e6 * median_time(lambda: ck(q, qd, qdd, out=held), REPEATS, budget=BUDGET) / n
         held = None
         held7 = ck7(q, qd, qdd)
-        r["lw.compiled 7 out="][n] = 1e6 * median_time(lambda: ck7(q, qd, qdd, out=held7), REPEATS) / n
+        r["lw.compiled 7 out="][n] = 1e6 * median_time(lambda: ck7(q, qd, qdd, out=held7), REPEATS, budget=BUDGET) / n
         held7 = None
-        r["lw.fast"][n] = 1e6 * median_time(lambda: lw.fast_kinematics(m, q, qd, qdd), REPEATS) / n
+        r["lw.fast"][n] = 1e6 * median_time(lambda: lw.fast_kinematics(m, q, qd, qdd), REPEATS, budget=BUDGET) / n
         heldf = lw.fast_kinematics(m, q, qd, qdd)
-        r["lw.fast out="][n] = 1e6 * median_time(lambda: lw.fast_kinematics(m, q, qd, qdd, out=heldf), REPEATS) / n
+        r["lw.fast out="][n] = 1e6 * median_time(lambda: lw.fast_kinematics(m, q, qd, qdd, out=heldf), REPEATS, budget=BUDGET) / n
         heldf = None
     # single configuration
     import pinocchio as pin
@@ -135,7 +138,8 @@ def report(rounds, singles, batches, rb, merged, ck, t_ck):
     st = ck.stats["acc"]
     L = [f"`python -m benchmarks.bench_compiled`: {header()}.",
          f"UR5 URDF ({rb.model.n_bodies} bodies, nq = {rb.model.nq}); merged: {merged.n_bodies} bodies. "
-         f"{len(rounds)} rounds, each figure a median of {REPEATS} calls; table: median over rounds (range).",
+         f"{len(rounds)} rounds, each figure the median of ≥ {REPEATS} calls (repeated within ~{BUDGET} s); "
+         "table: median over rounds (range).",
          f"Generated program (acc level, 12 bodies): {st['assignments']} assignments, {st['operations']} operations; "
          f"derived in {st['derive_s']:.2f} s, printed in {st['print_s']:.2f} s, compiled/loaded in "
          f"{st['compile_s']:.2f} s (first compile_kinematics + kernel call in this process: {t_ck:.2f} s; "

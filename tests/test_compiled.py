@@ -216,3 +216,19 @@ def test_no_writable_cache_directory_still_works(tmp_path, monkeypatch):
     ck = compiled.CompiledKinematics(m, snap=0.0)
     q, qd, qdd = random_state(m, (3,), seed=0)
     assert_same(ck(q, qd, qdd), lw.kinematics(m, q, qd, qdd))
+
+
+def test_huge_angles_use_libm_and_blocks_of_sines_do_not_matter():
+    """|q| ≥ 1e8 goes to libm (as the reference's np.sin); 300 configurations span three sin/cos blocks."""
+    m = lw.mechanisms.planar_3r(1.0, 0.5, 0.25)
+    ck = compile_kinematics(m)
+    q, qd, qdd = random_state(m, (300,), seed=9)
+    q[::7, 1] = 3.0e9 + q[::7, 1]
+    q[5, 0] = -1.0e12
+    got = ck(q, qd, qdd)
+    ref = lw.kinematics(m, q, qd, qdd)
+    assert_same(got, ref)
+    for k in (0, 5, 127, 128, 299):                    # each configuration alone: the same numbers
+        one = ck(q[k], qd[k], qdd[k])
+        for f in FIELDS:
+            assert np.array_equal(getattr(one, f), getattr(got, f)[k]), (k, f)
