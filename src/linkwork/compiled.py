@@ -16,7 +16,8 @@ reads the model's constants from arrays and does every 3×3 product in full.
    recursion's intermediate quantities once each (:mod:`linkwork.codegen`);
 4. the straight-line program is printed as the body of a Numba loop over the
    configurations that writes the :class:`~linkwork.kinematics.Kinematics`
-   arrays directly, with the sin/cos of :mod:`linkwork.fast` (Cephes, ≤ 1 ulp).
+   arrays directly, with the sin/cos of :mod:`linkwork.fast` (Cephes, ≤ 1 ulp),
+   computed first for blocks of 128 configurations in one loop that LLVM vectorizes.
 
 For the UR5 of example-robot-data (12 bodies, 5 of them fixed) the program of
 poses, velocities and accelerations of every body is ~650 operations, roughly a
