@@ -333,6 +333,10 @@ def test_distributed_equals_in_process(tmp_path, capsys):
         assert len(client.nthreads()) == 2
         got = sweep(UR5, q, qd=qd, qdd=qdd, chunk=8192, scheduler=client, progress=False)     # a Client
         same(got, ref_tree)
+        got = sweep(UR5, q, qd=qd, qdd=qdd, chunk=8192, scheduler=client, engine="compiled", progress=False)
+        assert list(got.keys()) == list(ref_tree.keys())
+        for k in ref_tree.keys():                      # generated kernels, compiled on the workers
+            np.testing.assert_allclose(got[k], ref_tree[k], rtol=0, atol=1e-12, err_msg=k)
         assert got.manifest["scheduler"].startswith("the Dask scheduler at tcp://")
         with pytest.warns(LoopWarning, match="9 of 80 samples did not assemble"):
             got = sweep(rps, RPS_GRID, qd={"l1": 0.1}, qdd={"l2": -0.2}, chunk=16,
