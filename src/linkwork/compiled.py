@@ -21,7 +21,7 @@ reads the model's constants from arrays and does every 3×3 product in full.
 
 For the UR5 of example-robot-data (12 bodies, 5 of them fixed) the program of
 poses, velocities and accelerations of every body is ~650 operations, roughly a
-quarter of what the generic kernel executes (~250 per moving body), and the call
+quarter of what the generic kernel executes (~200–280 per body), and the call
 is 2–2.5× faster than ``fast_kinematics`` on large batches (docs/performance.md).  The price is
 paid once per model and level: ~0.3 s of SymPy and 2–5 s of Numba compilation
 for a 6-joint arm (growing with the number of bodies: prefer
