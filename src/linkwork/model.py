@@ -216,6 +216,12 @@ class Model:
         return f"Model(nq={self.nq}, bodies={self.n_bodies}: {joints})"
 
 
+def _stack(rows) -> np.ndarray:
+    """Per-body rows frozen into one read-only array: object (SymPy) if any row is symbolic, else float."""
+    sym = any(bk.is_symbolic(r) for r in rows)
+    return _frozen(np.stack([bk.asarray(r, symbolic=True) if sym else np.asarray(r, float) for r in rows]))
+
+
 def _arr(x, where: str) -> np.ndarray:
     try:
         a = bk.asarray(x)
@@ -431,22 +437,17 @@ class ModelBuilder:
     def build(self) -> Model:
         """Freeze into a :class:`Model`."""
 
-        def stack(rows):
-            sym = any(bk.is_symbolic(r) for r in rows)
-            arr = np.stack([bk.asarray(r, symbolic=sym) if sym else np.asarray(r, float) for r in rows])
-            return _frozen(arr)
-
         lim = np.array(self._limits, dtype=float).reshape(-1, 2)
         return Model(
             names=tuple(self._names),
             parent=tuple(self._parent),
             joint_type=tuple(self._type),
             q_index=tuple(self._qidx),
-            axis=stack(self._axis),
-            R_PJ=stack(self._R_PJ),
-            p_PJ=stack(self._p_PJ),
-            R_MB=stack(self._R_MB),
-            p_MB=stack(self._p_MB),
+            axis=_stack(self._axis),
+            R_PJ=_stack(self._R_PJ),
+            p_PJ=_stack(self._p_PJ),
+            R_MB=_stack(self._R_MB),
+            p_MB=_stack(self._p_MB),
             has_post=tuple(self._post),
             q_names=tuple(self._q_names),
             q_limits=_frozen(lim),

@@ -47,7 +47,7 @@ import numpy as np
 
 from . import backend as bk
 from .errors import ModelError
-from .model import Frame, Model, _frozen
+from .model import Frame, Model, _frozen, _stack
 from .so3 import matvec
 
 __all__ = ["merge_fixed"]
@@ -58,13 +58,6 @@ def _compose(R1, p1, R2, p2):
     if bk.is_symbolic(R1, p1, R2, p2):
         R1, p1, R2, p2 = (bk.asarray(x, symbolic=True) for x in (R1, p1, R2, p2))
     return R1 @ R2, p1 + matvec(R1, p2)
-
-
-def _stack(rows) -> np.ndarray:
-    """Freeze rows into one read-only array: object (SymPy) if any row is symbolic, else float."""
-    if any(bk.is_symbolic(r) for r in rows):
-        return _frozen(np.stack([bk.asarray(r, symbolic=True) for r in rows]))
-    return _frozen(np.stack([np.asarray(r, float) for r in rows]))
 
 
 def _keep_set(model: Model, keep) -> set[int]:
