@@ -366,22 +366,6 @@ class CompiledKinematics:
             views = (self,) + self._flat_views(out)
             object.__setattr__(out, "_lw_compiled", views)          # cached on the result itself
         _, level, shape, N, arrays, kern, one = views
-        if one is not None:                       # one configuration: Numba checks the types, `one` the shapes
-            try:
-                if level == "acc" and qdd is not None and qd is not None:
-                    chk = one(q, qd, qdd)
-                elif level == "vel" and qdd is None and qd is not None:
-                    chk = one(q, qd)
-                elif level == "pose" and qd is None and qdd is None:
-                    chk = one(q)
-                else:
-                    chk = -1.0
-            except TypeError:                     # not float64 C-contiguous 1-D arrays: the general path
-                chk = -1.0
-            if chk == 0.0:
-                return out
-            if chk != -1.0:
-                _check_finite(self.model, chk, q, qd, qdd)
         if level == "acc" and qdd is not None and qd is not None:
             xs = (q, qd, qdd)
         elif level == "vel" and qdd is None and qd is not None:
@@ -391,13 +375,19 @@ class CompiledKinematics:
         else:
             raise InputError(f"out holds the {level!r} level ({', '.join(LEVELS[level])}); give exactly "
                              f"{', '.join(_INPUTS[level])}")
+        if one is not None:                       # one configuration: Numba checks the types, `one` the shapes
+            try:
+                chk = one(*xs)
+            except TypeError:                     # not float64 C-contiguous 1-D arrays: the general path
+                chk = -1.0
+            if chk == 0.0:
+                return out
+            if chk != -1.0:
+                _check_finite(self.model, chk, q, qd, qdd)
         args = [x.reshape(N, shape[-1]) if type(x) is np.ndarray and x.shape == shape and x.dtype == np.float64
                 and x.flags.c_contiguous else self._slow_input(x, name, shape, N)
                 for x, name in zip(xs, ("q", "qd", "qdd"))]
-        if N < 4096:
-            chk = kern(*args, *arrays, 0, N)
-        else:
-            chk = _parallel(N, CHUNK, None, lambda lo, hi: kern(*[x[lo:hi] for x in args], *arrays, lo, hi))
+        chk = _parallel(N, CHUNK, None, lambda lo, hi: kern(*[x[lo:hi] for x in args], *arrays, lo, hi))
         if chk != 0.0:
             _check_finite(self.model, chk, q, qd, qdd)
         return out
