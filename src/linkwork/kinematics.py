@@ -30,16 +30,17 @@ not a spatial acceleration.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 import numpy as np
 
 from . import backend as bk
 from .errors import InputError
+from .joints import joint_rates, joint_transform
 from .model import Model
-from .so3 import cross, matvec, rot_axis, transpose
+from .so3 import cross, matvec, transpose
 
-__all__ = ["Kinematics", "kinematics", "joint_vector"]
+__all__ = ["Kinematics", "kinematics", "joint_vector", "BodyState", "BodyConstants", "body_step", "body_constants"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,15 +166,53 @@ def joint_vector(model: Model, x, name: str = "q") -> np.ndarray:
     return x
 
 
-def _model_constants(model: Model, symbolic: bool):
-    names = ("axis", "R_PJ", "p_PJ", "R_MB", "p_MB")
+class BodyConstants(NamedTuple):
+    """One body's constants for :func:`body_step` (rows of the :class:`~linkwork.model.Model` arrays).
+
+    ``z`` joint axis (in J); ``R_PJ``, ``p_PJ`` joint placement; ``u``, ``A``, ``B``, ``K``
+    Rodrigues' constants (:func:`linkwork.joints.rodrigues_constants`); ``R_MB``, ``p_MB``
+    the post placement (used only when ``has_post``).
+    """
+
+    z: np.ndarray
+    R_PJ: np.ndarray
+    p_PJ: np.ndarray
+    u: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    R_MB: np.ndarray
+    p_MB: np.ndarray
+
+
+class BodyState(NamedTuple):
+    """The motion of one body: pose in W and (optionally) velocities and classical accelerations in B."""
+
+    R_WB: np.ndarray
+    p_WB: np.ndarray
+    w_WB_B: np.ndarray | None = None
+    v_WB_B: np.ndarray | None = None
+    alpha_WB_B: np.ndarray | None = None
+    a_WB_B: np.ndarray | None = None
+
+
+_CONSTANT_FIELDS = ("axis", "R_PJ", "p_PJ", "axis_P", "rod_A", "rod_B", "rod_K", "R_MB", "p_MB")
+
+
+def body_constants(model: Model, symbolic: bool = False) -> list[BodyConstants]:
+    """Every body's :class:`BodyConstants` (index 0, the ground, included), as SymPy objects if ``symbolic``."""
+    arrays = [getattr(model, n) for n in _CONSTANT_FIELDS]
     if symbolic:
-        return [bk.asarray(getattr(model, n), symbolic=True) for n in names]
-    return [getattr(model, n) for n in names]
+        arrays = [bk.asarray(a, symbolic=True) for a in arrays]
+    return [BodyConstants(*(a[i] for a in arrays)) for i in range(model.n_bodies)]
+
+
+def _add(x, dx):
+    return x if dx is None else x + dx
 
 
 def _transport(R_BP, p_PB_P, w, v, alpha, a):
-    """Rigid transport of the parent's motion to a frame B fixed in it at p_PB_P.
+    """Rigid transport of the parent's motion to a frame B fixed in it at p_PB_P:      (K1)
 
         w_B = R_BP w_P              v_B = R_BP (v_P + w_P × p)
         alpha_B = R_BP alpha_P      a_B = R_BP (a_P + alpha_P × p + w_P × (w_P × p))
@@ -187,6 +226,49 @@ def _transport(R_BP, p_PB_P, w, v, alpha, a):
             out_alpha = matvec(R_BP, alpha)
             out_a = matvec(R_BP, a + cross(alpha, p_PB_P) + cross(w, wxp))
     return out_w, out_v, out_alpha, out_a
+
+
+def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
+              c=None, s=None, d=None, qd=None, qdd=None) -> BodyState:
+    """One step of the outward recursion: the parent's state, the body's constants and its joint
+    inputs -> the body's state.  Pure; NumPy (batched over ``...``) or SymPy arrays alike.
+
+    With (R_PM, p_PM_P) from :func:`linkwork.joints.joint_transform` (c, s = cos q, sin q; d = q)
+    and (Δw, Δv, Δalpha, Δa) from :func:`linkwork.joints.joint_rates`:
+
+        w_WM_M, v_WM_M, alpha_WM_M, a_WM_M = transport(R_MP, p_PM_P, parent) + joint terms  (K1, J4, J5)
+        M -> B: one more rigid transport by (R_MB, p_MB) when ``has_post``                  (K2)
+        R_WB = R_WP R_PB          p_WB = p_WP + R_WP p_PB_P                                (K3)
+
+    >>> import numpy as np, linkwork as lw
+    >>> m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
+    >>> ground = BodyState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    >>> b1 = body_step(ground, "R", body_constants(m)[1], False, c=1.0, s=0.0, qd=2.0)
+    >>> b1.w_WB_B.tolist()
+    [0.0, 0.0, 2.0]
+    """
+    R_PM, p_PM = joint_transform(jtype, k.R_PJ, k.p_PJ, k.u, k.A, k.B, k.K, c, s, d)
+    w, v, al, a = _transport(transpose(R_PM), p_PM, *parent[2:])
+    if w is not None:
+        dw, dv, dal, da = joint_rates(jtype, k.z, w, qd, qdd if al is not None else None)
+        w, v, al, a = _add(w, dw), _add(v, dv), _add(al, dal), _add(a, da)
+    R_PB, p_PB = R_PM, p_PM
+    if has_post:
+        R_PB = R_PM @ k.R_MB
+        p_PB = p_PM + matvec(R_PM, k.p_MB)
+        w, v, al, a = _transport(transpose(k.R_MB), k.p_MB, w, v, al, a)
+    R_WP = parent.R_WB
+    return BodyState(R_WP @ R_PB, parent.p_WB + matvec(R_WP, p_PB), w, v, al, a)
+
+
+def _joint_inputs(model: Model, i: int, q, qd, qdd):
+    """(c, s, d, q̇, q̈) of body i's joint: cos/sin of a revolute angle, a prismatic displacement."""
+    k = model.q_index[i]
+    if k < 0:
+        return None, None, None, None, None
+    x = q[..., k]
+    c, s, d = (bk.cos(x), bk.sin(x), None) if model.joint_type[i] == "R" else (None, None, x)
+    return c, s, d, None if qd is None else qd[..., k], None if qdd is None else qdd[..., k]
 
 
 def kinematics(model: Model, q, qd=None, qdd=None) -> Kinematics:
@@ -227,64 +309,21 @@ def kinematics(model: Model, q, qd=None, qdd=None) -> Kinematics:
 
     symbolic = model.is_symbolic or bk.is_symbolic(q, qd, qdd)
     dtype = bk.result_dtype(q, qd, qdd, model.p_PJ) if not symbolic else object
-    axis, R_PJ, p_PJ, R_MB, p_MB = _model_constants(model, symbolic)
+    consts = body_constants(model, symbolic)
     if symbolic:
         q, qd, qdd = (None if x is None else bk.asarray(x, symbolic=True) for x in (q, qd, qdd))
 
-    nb = model.n_bodies
     I3 = np.broadcast_to(bk.eye(3, dtype), batch + (3, 3))
     zero3 = bk.zeros(batch + (3,), dtype)
-    R_WB, p_WB = [I3], [zero3]
-    w_B, v_B = ([zero3], [zero3]) if qd is not None else (None, None)
-    al_B, a_B = ([zero3], [zero3]) if qdd is not None else (None, None)
+    ground = BodyState(I3, zero3, *((zero3, zero3) if qd is not None else (None, None)),
+                       *((zero3, zero3) if qdd is not None else (None, None)))
+    states = [ground]
+    for i in range(1, model.n_bodies):
+        states.append(body_step(states[model.parent[i]], model.joint_type[i], consts[i], model.has_post[i],
+                                *_joint_inputs(model, i, q, qd, qdd)))
+    tails = ((3, 3), (3,), (3,), (3,), (3,), (3,))
 
-    for i in range(1, nb):
-        P = model.parent[i]
-        jt = model.joint_type[i]
-        k = model.q_index[i]
-        z = axis[i]
-        # --- joint step P -> M
-        if jt == "R":
-            R_PM = R_PJ[i] @ rot_axis(z, q[..., k])
-            p_PM = np.broadcast_to(p_PJ[i], batch + (3,))
-        elif jt == "P":
-            R_PM = np.broadcast_to(R_PJ[i], batch + (3, 3))
-            p_PM = p_PJ[i] + matvec(R_PJ[i], z) * q[..., k, None]
-        else:
-            R_PM = np.broadcast_to(R_PJ[i], batch + (3, 3))
-            p_PM = np.broadcast_to(p_PJ[i], batch + (3,))
-        R_MP = transpose(R_PM)
-        w, v, al, a = _transport(R_MP, p_PM, w_B[P] if w_B else None, v_B[P] if v_B else None,
-                                 al_B[P] if al_B else None, a_B[P] if a_B else None)
-        if qd is not None and jt != "fixed":
-            zqd = z * qd[..., k, None]
-            if jt == "R":
-                if qdd is not None:
-                    al = al + cross(w, zqd) + z * qdd[..., k, None]   # (R_MP w_P) × q̇ z + q̈ z
-                w = w + zqd
-            else:
-                v = v + zqd
-                if qdd is not None:
-                    a = a + 2 * cross(w, zqd) + z * qdd[..., k, None]  # Coriolis + relative
-        # --- constant post placement M -> B (standard DH only)
-        R_PB, p_PB = R_PM, p_PM
-        if model.has_post[i]:
-            R_PB = R_PM @ R_MB[i]
-            p_PB = p_PM + matvec(R_PM, p_MB[i])
-            if w is not None:
-                w, v, al, a = _transport(transpose(R_MB[i]), p_MB[i], w, v, al, a)
-        # --- pose composition
-        R_WP = R_WB[P]
-        R_WB.append(R_WP @ R_PB)
-        p_WB.append(p_WB[P] + matvec(R_WP, p_PB))
-        if w_B is not None:
-            w_B.append(w)
-            v_B.append(v)
-        if al_B is not None:
-            al_B.append(al)
-            a_B.append(a)
+    def st(xs, tail):
+        return None if xs[0] is None else np.stack([np.broadcast_to(x, batch + tail) for x in xs], -1 - len(tail))
 
-    def st(xs, ax):
-        return None if xs is None else np.stack(xs, axis=ax)
-
-    return Kinematics(model, st(R_WB, -3), st(p_WB, -2), st(w_B, -2), st(v_B, -2), st(al_B, -2), st(a_B, -2))
+    return Kinematics(model, *(st(xs, tail) for xs, tail in zip(zip(*states), tails)))

@@ -37,18 +37,15 @@ import numpy as np
 
 from . import backend as bk
 from .errors import InputError, ModelError
+from .joints import COMPOSITE, JOINTS, PRIMITIVE, joint_type, rodrigues_constants
 from .so3 import rpy_to_R
 
 __all__ = ["Model", "Frame", "ModelBuilder", "JOINT_TYPES", "COMPOSITE_JOINTS"]
 
-JOINT_TYPES = ("R", "P", "fixed")
-COMPOSITE_JOINTS = {
-    # name: sequence of (type, default axis) of the expanded single-DOF joints
-    "spherical": (("R", (1, 0, 0)), ("R", (0, 1, 0)), ("R", (0, 0, 1))),
-    "universal": (("R", (1, 0, 0)), ("R", (0, 1, 0))),
-    "cylindrical": (("R", (0, 0, 1)), ("P", (0, 0, 1))),
-}
-_ALIASES = {"revolute": "R", "r": "R", "continuous": "R", "prismatic": "P", "p": "P", "fixed": "fixed"}
+#: the joint types of a Model's bodies (documented alias of :data:`linkwork.joints.PRIMITIVE`)
+JOINT_TYPES = PRIMITIVE
+#: composite joint -> ((type, default axis), …) of its expansion (a view of :data:`linkwork.joints.JOINTS`)
+COMPOSITE_JOINTS = MappingProxyType({n: tuple((p.type, p.axis) for p in JOINTS[n].parts) for n in COMPOSITE})
 
 
 @dataclass(frozen=True)
@@ -87,8 +84,13 @@ class Model:
     ``q_names``             (nq,)               name of each joint coordinate
     ``q_limits``            (nq, 2)             lower/upper limits (±inf when none)
     ``frames``              mapping             named frames/points fixed on bodies
+    ``axis_P``              (n_bodies, 3)       derived: u = R_PJ z, the joint axis in the parent
+    ``rod_A/rod_B/rod_K``   (n_bodies, 3, 3)    derived: A = R_PJ z zᵀ, B = R_PJ − A, K = R_PJ [z]×
     ======================  ==================  ===========================================
 
+    The last four are Rodrigues' formula distributed over the joint placement
+    (R_PJ · rot(z, q) = A + cos q B + sin q K, :func:`linkwork.joints.rodrigues_constants`),
+    computed once here so that every engine uses the same numbers.
     The arrays are read-only; a model never changes after it is built.
     """
 
@@ -105,6 +107,10 @@ class Model:
     q_names: tuple
     q_limits: np.ndarray
     frames: Mapping[str, Frame] = field(default_factory=dict)
+    axis_P: np.ndarray = field(init=False, repr=False)
+    rod_A: np.ndarray = field(init=False, repr=False)
+    rod_B: np.ndarray = field(init=False, repr=False)
+    rod_K: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         n = len(self.names)
@@ -136,6 +142,8 @@ class Model:
             if arr.shape != shape:
                 raise ModelError(f"{nm} has shape {arr.shape}, expected {shape}")
         object.__setattr__(self, "frames", MappingProxyType(dict(self.frames)))
+        for nm, arr in zip(("axis_P", "rod_A", "rod_B", "rod_K"), rodrigues_constants(self.R_PJ, self.axis)):
+            object.__setattr__(self, nm, _frozen(arr))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -373,7 +381,7 @@ class ModelBuilder:
         where = where or f"body {name!r}"
         if not isinstance(joint, str):
             raise ModelError(f"{where}: joint type must be a string, got {joint!r}")
-        jt = _ALIASES.get(joint.lower(), joint)
+        jt = joint_type(joint, where).name
         p = self._index(parent, where)
         R_PJ = _rotation(R, rpy, where)
         p_PJ = _vector(xyz, where)
@@ -403,9 +411,6 @@ class ModelBuilder:
                              R_MB if last else None, p_MB if last else None)
                 prev = len(self._names) - 1
             return name
-        if jt not in JOINT_TYPES:
-            raise ModelError(f"{where}: unknown joint type {joint!r}; use R, P, fixed, spherical, universal "
-                             "or cylindrical")
         if axes is not None:
             raise ModelError(f"{where}: 'axes' is for composite joints; use 'axis'")
         ax = _unit_axis((0, 0, 1) if axis is None else axis, where)
