@@ -9,15 +9,16 @@ implementation of the algorithms.
 (5, 3)
 """
 
-from . import (backend, codegen, compiled, fast, interop, io, loops, mechanisms, mobility, platform, plot, reduction,
-               se3, so3, symbolic, testing)
+from . import (backend, codegen, compiled, fast, framemotion, interop, io, joints, loops, mechanisms, mobility,
+               notebook, platform, plot, reduction, se3, so3, symbolic, testing)
 from .dh import from_dh
 from .compiled import CompiledKinematics, compile_kinematics
 from .fast import fast_jacobian, fast_kinematics
 from .io import load_urdf, parse_urdf
 from .errors import ConvergenceError, InputError, LinkworkError, ModelError, SingularityError
 from .jacobians import jacobian, jacobian_bias
-from .kinematics import Kinematics, joint_vector, kinematics
+from .framemotion import FrameMotion
+from .kinematics import BodyState, Kinematics, body_step, joint_vector, kinematics
 from .loops import (LoopMotion, LoopSolution, LoopWarning, Mechanism, MobilityWarning, NoAssemblyError,
                     SingularityReport, SingularityWarning, assembly_modes, classify_singularity, constraint_bias,
                     constraint_equations, constraint_jacobian, constraints, follow, motion, solve)
@@ -28,14 +29,16 @@ from .model import Frame, Model, ModelBuilder
 from .reduction import merge_fixed
 from .points import FrameKinematics, PointKinematics, frame_kinematics, point_kinematics
 
+notebook.install()          # Jupyter display hooks (the top floor attaches them to the classes)
+
 __version__ = "0.1.0"
 
 __all__ = [
-    "backend", "codegen", "compiled", "fast", "interop", "io", "loops", "mechanisms", "platform", "plot",
+    "backend", "codegen", "compiled", "fast", "framemotion", "joints", "notebook", "interop", "io", "loops", "mechanisms", "platform", "plot",
     "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf",
     "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed",
     "jacobian", "jacobian_bias", "kinematics", "joint_vector",
-    "Kinematics", "Model", "ModelBuilder", "Frame",
+    "Kinematics", "Model", "ModelBuilder", "Frame", "FrameMotion", "BodyState", "body_step",
     "PointKinematics", "FrameKinematics", "point_kinematics", "frame_kinematics",
     "Mechanism", "solve", "assembly_modes", "follow", "motion", "classify_singularity", "constraints",
     "constraint_jacobian", "constraint_bias", "constraint_equations", "LoopSolution", "LoopMotion",

@@ -147,7 +147,7 @@ def rodrigues_constants(R_PJ, z):
     Shapes (..., 3, 3), (..., 3) -> (..., 3), (..., 3, 3) ×3; numbers or SymPy.
 
     >>> u, A, B, K = rodrigues_constants(np.eye(3), np.array([0.0, 0.0, 1.0]))
-    >>> (A + B).tolist() == np.eye(3).tolist(), K[1, 0]
+    >>> (A + B).tolist() == np.eye(3).tolist(), float(K[1, 0])
     (True, 1.0)
     """
     R_PJ, z = np.asarray(R_PJ), np.asarray(z)

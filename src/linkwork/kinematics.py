@@ -36,8 +36,10 @@ import numpy as np
 
 from . import backend as bk
 from .errors import InputError
+from .framemotion import FrameMotion, fixed_frame_motion, transport
 from .joints import joint_rates, joint_transform
 from .model import Model
+from .se3 import make_T
 from .so3 import cross, matvec, transpose
 
 __all__ = ["Kinematics", "kinematics", "joint_vector", "BodyState", "BodyConstants", "body_step", "body_constants"]
@@ -59,7 +61,9 @@ class Kinematics:
     ===============  ================  =====================================================
 
     Velocity fields are ``None`` when no q̇ was given, accelerations when no q̈.
-    The ``*_W`` properties give the same vectors expressed in the ground frame.
+    The ``*_W`` properties give the same vectors expressed in the ground frame;
+    ``kin["tool0"]`` (or ``kin.frame(name)``, ``kin.body(name)``) gives one body's or named
+    frame's motion as a :class:`~linkwork.framemotion.FrameMotion`.
     """
 
     model: Model
@@ -78,8 +82,6 @@ class Kinematics:
     @property
     def T_WB(self) -> np.ndarray:
         """Homogeneous transforms (..., nb, 4, 4) of every body in W."""
-        from .se3 import make_T
-
         return make_T(self.R_WB, self.p_WB)
 
     def _in_W(self, x):
@@ -109,23 +111,30 @@ class Kinematics:
         """Body index from a name or index."""
         return self.model.body_index(body)
 
-    def _repr_latex_(self):
-        """Jupyter: a symbolic result renders as LaTeX (one line per body and quantity)."""
-        if self.R_WB.dtype != object or self.batch_shape:
-            return None
-        from .symbolic import latex
+    def frame(self, name) -> FrameMotion:
+        """The motion of a body or named frame (by name, or a body index) as a :class:`FrameMotion`.
 
-        rows = []
-        fields = [("p_WB", "{}^{0}O_{%d}"), ("w_WB_B", "{}^{%d}\\omega_{%d}"), ("v_WB_B", "{}^{%d}V_{%d}"),
-                  ("alpha_WB_B", "{}^{%d}\\dot\\omega_{%d}"), ("a_WB_B", "{}^{%d}\\dot V_{%d}")]
-        for i in range(1, self.model.n_bodies):
-            for f, sym in fields:
-                x = getattr(self, f)
-                if x is None:
-                    continue
-                lhs = sym % ((i,) if f == "p_WB" else (i, i))
-                rows.append(f"{lhs} &= {latex(x[i])} && \\text{{{self.model.names[i]}}}")
-        return "$$\\begin{aligned}" + " \\\\ ".join(rows) + "\\end{aligned}$$"
+        A named frame F fixed on body B at (R_BF, p_BF) moves as B transported to it (equations F1–F3
+        of :mod:`linkwork.framemotion`); a body is the frame with R_BF = I, p_BF = 0.
+        """
+        if isinstance(name, str) and name in self.model.frames:
+            f = self.model.frames[name]
+            b, R_BF, p_BF = f.body, f.R_BF, f.p_BF
+        else:
+            b = self.model.body_index(name)
+            name, R_BF, p_BF = self.model.names[b], np.eye(3), np.zeros(3)
+        sym = self.R_WB.dtype == object
+        R_BF, p_BF = (bk.asarray(x, symbolic=True) if sym else x for x in (R_BF, p_BF))
+        sel = [None if x is None else x[..., b, :] for x in (self.w_WB_B, self.v_WB_B, self.alpha_WB_B, self.a_WB_B)]
+        return fixed_frame_motion(self.R_WB[..., b, :, :], self.p_WB[..., b, :], R_BF, p_BF, *sel, name=name)
+
+    def body(self, name) -> FrameMotion:
+        """The motion of a body, by name or index, as a :class:`FrameMotion`."""
+        return self.frame(self.model.body_index(name))
+
+    def __getitem__(self, name) -> FrameMotion:
+        """``kin["tool0"]``: :meth:`frame` (a body or named frame, by name; or a body index)."""
+        return self.frame(name)
 
 
 def joint_vector(model: Model, x, name: str = "q") -> np.ndarray:
@@ -211,23 +220,6 @@ def _add(x, dx):
     return x if dx is None else x + dx
 
 
-def _transport(R_BP, p_PB_P, w, v, alpha, a):
-    """Rigid transport of the parent's motion to a frame B fixed in it at p_PB_P:      (K1)
-
-        w_B = R_BP w_P              v_B = R_BP (v_P + w_P × p)
-        alpha_B = R_BP alpha_P      a_B = R_BP (a_P + alpha_P × p + w_P × (w_P × p))
-    """
-    out_w = out_v = out_alpha = out_a = None
-    if w is not None:
-        out_w = matvec(R_BP, w)
-        wxp = cross(w, p_PB_P)
-        out_v = matvec(R_BP, v + wxp)
-        if alpha is not None:
-            out_alpha = matvec(R_BP, alpha)
-            out_a = matvec(R_BP, a + cross(alpha, p_PB_P) + cross(w, wxp))
-    return out_w, out_v, out_alpha, out_a
-
-
 def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
               c=None, s=None, d=None, qd=None, qdd=None) -> BodyState:
     """One step of the outward recursion: the parent's state, the body's constants and its joint
@@ -236,9 +228,11 @@ def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
     With (R_PM, p_PM_P) from :func:`linkwork.joints.joint_transform` (c, s = cos q, sin q; d = q)
     and (Δw, Δv, Δalpha, Δa) from :func:`linkwork.joints.joint_rates`:
 
-        w_WM_M, v_WM_M, alpha_WM_M, a_WM_M = transport(R_MP, p_PM_P, parent) + joint terms  (K1, J4, J5)
-        M -> B: one more rigid transport by (R_MB, p_MB) when ``has_post``                  (K2)
-        R_WB = R_WP R_PB          p_WB = p_WP + R_WP p_PB_P                                (K3)
+        w_WM_M, v_WM_M, alpha_WM_M, a_WM_M = transport(R_MP, p_PM_P, parent) + joint terms  (F2, F3, J4, J5)
+        M -> B: one more rigid transport by (R_MB, p_MB) when ``has_post``                  (K1)
+        R_WB = R_WP R_PB          p_WB = p_WP + R_WP p_PB_P                                (K2)
+
+    (F2, F3: :func:`linkwork.framemotion.transport`.)
 
     >>> import numpy as np, linkwork as lw
     >>> m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
@@ -248,7 +242,7 @@ def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
     [0.0, 0.0, 2.0]
     """
     R_PM, p_PM = joint_transform(jtype, k.R_PJ, k.p_PJ, k.u, k.A, k.B, k.K, c, s, d)
-    w, v, al, a = _transport(transpose(R_PM), p_PM, *parent[2:])
+    w, v, al, a = transport(transpose(R_PM), p_PM, *parent[2:])
     if w is not None:
         dw, dv, dal, da = joint_rates(jtype, k.z, w, qd, qdd if al is not None else None)
         w, v, al, a = _add(w, dw), _add(v, dv), _add(al, dal), _add(a, da)
@@ -256,7 +250,7 @@ def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
     if has_post:
         R_PB = R_PM @ k.R_MB
         p_PB = p_PM + matvec(R_PM, k.p_MB)
-        w, v, al, a = _transport(transpose(k.R_MB), k.p_MB, w, v, al, a)
+        w, v, al, a = transport(transpose(k.R_MB), k.p_MB, w, v, al, a)
     R_WP = parent.R_WB
     return BodyState(R_WP @ R_PB, parent.p_WB + matvec(R_WP, p_PB), w, v, al, a)
 

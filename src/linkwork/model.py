@@ -205,19 +205,6 @@ class Model:
         i = self.body_index(body)
         return [k for k in range(1, self.n_bodies) if self.parent[k] == i]
 
-    def _repr_png_(self):
-        """Jupyter: a numeric model renders as a picture at q = 0."""
-        if self.is_symbolic:
-            return None
-        import io
-
-        from .kinematics import kinematics
-        from .plot import draw, save
-
-        buf = io.BytesIO()
-        save(draw(kinematics(self, np.zeros(self.nq))), buf)
-        return buf.getvalue()
-
     def __repr__(self) -> str:
         joints = ", ".join(f"{self.names[i]}<-{self.names[self.parent[i]]}:{self.joint_type[i]}"
                            for i in range(1, self.n_bodies))
