@@ -28,7 +28,8 @@ from linkwork.errors import ModelError
 from linkwork.io import (MechanismFileError, dump_mechanism, load_mechanism, load_urdf, mechanism_differences,
                          mechanism_from_model, mechanisms_equal, parse_mechanism, save_mechanism,
                          shipped_mechanisms)
-from linkwork.io.mechfile import SHIPPED_DIR, _shipped_builders, shipped_mechanism_texts, write_shipped_mechanisms
+from linkwork.mechanisms.catalogue import (SHIPPED_DIR, SHIPPED_NAMES, shipped_builders, shipped_mechanism_texts,
+                                          write_shipped_mechanisms)
 from linkwork.loops import Mechanism, solve
 from linkwork.testing import random_rotation
 
@@ -171,7 +172,7 @@ def test_shipped_files_are_exactly_what_the_generator_writes(tmp_path):
 
 def test_loading_each_shipped_file_equals_its_python_builder():
     rng = np.random.default_rng(3)
-    for name, (_, build) in _shipped_builders().items():
+    for name, (_, build) in shipped_builders().items():
         m = load_mechanism(name)
         assert mechanism_differences(m, build()) == [], name
     # serial arms: the compiled tree is the builder's model
@@ -198,6 +199,19 @@ def test_package_data_ships_the_toml_files():
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert "mechanisms/files/*.toml" in cfg["tool"]["setuptools"]["package-data"]["linkwork"]
     assert SHIPPED_DIR == ROOT / "src" / "linkwork" / "mechanisms" / "files"
+
+
+def test_the_catalogue_lives_in_mechanisms_and_is_reexported_where_it_was():
+    import linkwork.io.mechfile as mf
+    from linkwork.mechanisms import catalogue
+
+    for n in ("SHIPPED_DIR", "SHIPPED_NAMES", "shipped_mechanisms", "shipped_builders", "shipped_mechanism_texts",
+              "write_shipped_mechanisms"):
+        assert getattr(mf, n) is getattr(catalogue, n), n
+    assert lw.io.shipped_mechanisms is catalogue.shipped_mechanisms
+    assert SHIPPED_NAMES == SHIPPED == tuple(shipped_builders())
+    assert sorted(shipped_mechanisms()) == sorted(SHIPPED_NAMES)
+    assert all(p.parent == SHIPPED_DIR and p.suffix == ".toml" for p in shipped_mechanisms().values())
 
 
 # ============================================================================ the documentation
@@ -398,8 +412,62 @@ def test_expressions_are_never_evaluated_as_python(monkeypatch):
     assert ex["3-RPS"].joint("theta2").p_PJ[1] == 3 ** 0.5 / 2
     with pytest.raises(MechanismFileError, match="forbidden name '__import__'"):
         load_mechanism(BAD / "forbidden_name.toml")
-    src = (ROOT / "src" / "linkwork" / "io" / "mechfile.py").read_text(encoding="utf-8")
-    assert not re.search(r"(?<![.\w])(eval|exec|sympify|compile|__import__)\(", src)
+    files = sorted((ROOT / "src" / "linkwork" / "io" / "mechfile").glob("*.py"))
+    assert len(files) >= 7
+    for f in files + [ROOT / "src" / "linkwork" / "io" / "expressions.py"]:
+        src = f.read_text(encoding="utf-8")
+        assert not re.search(r"(?<![.\w])(eval|exec|sympify|compile|__import__)\(", src), f
+
+
+def test_joint_types_and_aliases_are_the_joint_rooms():
+    """Every row and alias of linkwork.joints.JOINTS is a joint type of the file (any case), with its
+    DOF, default axes and coordinate names; an unknown type lists them all, aliases with their meaning."""
+    from linkwork.io.mechfile import JOINT_TYPES
+    from linkwork.joints import JOINTS
+
+    assert JOINT_TYPES == tuple(JOINTS)
+    for name, jt in JOINTS.items():
+        for spelling in dict.fromkeys((name, name.upper(), name.lower(), *jt.aliases)):
+            m = parse_mechanism(_TWO.format(mech="", type=spelling, joint="", extra=""))
+            j = m.joint("j")
+            assert j.type == name and j.dof == jt.dof, spelling
+            assert [a.tolist() for a in j.axes] == [list(map(float, p.axis)) for p in jt.parts] or \
+                (not jt.parts and [a.tolist() for a in j.axes] == [[0.0, 0.0, 1.0]])
+            assert m.compile().q_names == jt.coordinate_names("j"), spelling
+            assert m.actuated == (("j",) if jt.dof == 1 and not jt.is_composite else ())
+    with pytest.raises(MechanismFileError) as e:
+        parse_mechanism(_TWO.format(mech="", type="hinge", joint="", extra=""), "m.toml")
+    msg = str(e.value)
+    assert msg.startswith("m.toml: line 6: joint[1].type: unknown joint type 'hinge' (known: ")
+    assert all(n in msg for n in JOINTS)
+    for name, jt in JOINTS.items():
+        assert all(f"{a} = {name}" in msg for a in jt.aliases if a.lower() != name.lower())
+
+
+def test_file_errors_pickle_and_are_named_by_their_public_module():
+    import pickle
+
+    e = MechanismFileError("a.toml", "bad thing", "joint[1].xyz", 3)
+    f = pickle.loads(pickle.dumps(e))
+    assert type(f) is MechanismFileError and str(f) == str(e) == "a.toml: line 3: joint[1].xyz: bad thing"
+    assert (f.file, f.problem, f.key, f.line) == ("a.toml", "bad thing", "joint[1].xyz", 3)
+    assert MechanismFileError.__module__ == "linkwork.io.mechfile" and isinstance(e, ModelError)
+
+
+def test_the_file_readers_are_small_modules_of_small_functions():
+    import ast
+
+    io_dir = ROOT / "src" / "linkwork" / "io"
+    files = sorted((io_dir / "mechfile").glob("*.py")) + [io_dir / "urdf.py", io_dir / "expressions.py",
+                                                          ROOT / "src" / "linkwork" / "mechanisms" / "catalogue.py"]
+    long = []
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        assert len(text.splitlines()) <= 600, f
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 80:
+                long.append(f"{f.name}:{node.lineno} {node.name}")
+    assert long == []
 
 
 # ============================================================================ golden error messages

@@ -140,6 +140,16 @@ def test_jacobians_of_every_link_match_pinocchio(name):
 
 
 # --------------------------------------------------------------------------- mapping and closed forms
+def test_urdf_joint_types_are_the_joint_rooms():
+    from linkwork import joints
+
+    assert lw.io.URDF_JOINT_TYPES is joints.URDF_JOINT_TYPES
+    assert dict(lw.io.URDF_JOINT_TYPES) == {"revolute": "R", "continuous": "R", "prismatic": "P", "fixed": "fixed"}
+    with pytest.raises(lw.ModelError, match=r"unknown joint type 'hinge'; URDF types linkwork reads are "
+                                            r"\['continuous', 'fixed', 'prismatic', 'revolute'\]"):
+        parse_urdf(_robot(_joint(type="hinge")))
+
+
 def test_two_link_arm_closed_form():
     m = load_urdf(DATA / "two_link_arm.urdf")
     assert m.names == ("ground", "base", "upper_arm", "forearm", "tool")

@@ -5,7 +5,8 @@
 * :func:`load_mechanism` / :func:`parse_mechanism` — a mechanism file (TOML, loops
   allowed; see docs/file-format.md), a URDF file or a shipped mechanism's name to a
   :class:`~linkwork.loops.Mechanism`; :func:`save_mechanism` / :func:`dump_mechanism`
-  write one back (exactly); :func:`mechanism_from_model` turns a tree model into one.
+  write one back (exactly); :func:`mechanism_from_model` turns a tree model into one;
+  :func:`shipped_mechanisms` lists the shipped files (:mod:`linkwork.mechanisms.catalogue`).
 """
 
 from .mechfile import (MechanismFileError, dump_mechanism, load_mechanism, mechanism_differences,

@@ -72,12 +72,13 @@ from xml.parsers import expat
 import numpy as np
 
 from ..errors import ModelError
+from ..joints import JOINTS, URDF_JOINT_TYPES
 from ..model import Model, ModelBuilder
 
 __all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES"]
 
-#: URDF joint types that a linkwork Model represents, and the linkwork type each becomes.
-URDF_JOINT_TYPES = {"revolute": "R", "continuous": "R", "prismatic": "P", "fixed": "fixed"}
+# URDF_JOINT_TYPES (URDF ``type=`` -> linkwork joint type) is the joint room's table, re-exported here.
+#: URDF joint types of the URDF specification that no linkwork joint type reads, and why
 _UNSUPPORTED = {
     "floating": "a floating joint has 6 degrees of freedom; give the tree a fixed base, or model the "
                 "free motion explicitly (3 P + 3 R bodies)",
@@ -362,7 +363,7 @@ def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str) 
         xyz = np.zeros(3) if origin is None else _numbers(doc, origin, "xyz", 3, (0, 0, 0), el)
         rpy = np.zeros(3) if origin is None else _numbers(doc, origin, "rpy", 3, (0, 0, 0), el)
         kw = {}
-        if jt != "fixed":
+        if JOINTS[jt].dof:
             ax_el = _one(doc, el, "axis", required=False)
             axis = np.array([1.0, 0.0, 0.0]) if ax_el is None else _numbers(doc, ax_el, "xyz", 3, (1, 0, 0), el)
             norm = float(np.linalg.norm(axis))

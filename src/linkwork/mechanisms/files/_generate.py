@@ -3,11 +3,11 @@
     python src/linkwork/mechanisms/files/_generate.py
 
 Each ``<name>.toml`` here is ``dump_mechanism`` of a builder in ``linkwork.mechanisms``
-(the list and the arguments are in ``linkwork.io.mechfile._shipped_builders``);
+(the list and the arguments are in ``linkwork.mechanisms.catalogue.shipped_builders``);
 ``tests/test_mechfile.py`` checks that regenerating gives identical files.
 """
 
-from linkwork.io.mechfile import write_shipped_mechanisms
+from linkwork.mechanisms.catalogue import write_shipped_mechanisms
 
 if __name__ == "__main__":
     for path in write_shipped_mechanisms().values():
