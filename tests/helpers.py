@@ -14,6 +14,7 @@ catches any wrong term (those are O(1)).
 from __future__ import annotations
 
 import importlib.metadata
+import re
 from pathlib import Path
 
 import numpy as np
@@ -50,3 +51,57 @@ def erd_robots_dir() -> Path:
         if marker in s:
             return Path(dist.locate_file(s[: s.index(marker) + len(marker)]))
     raise AssertionError("example-robot-data is installed but has no robots/ folder")
+
+
+# ---------------------------------------------------------------- docs' console examples (docs/cli.md, docs/tutorial.md)
+def doc_blocks(text):
+    """(files to write {name: text}, [(command, expected lines)]) of a page's examples (docs/cli.md, docs/tutorial.md)."""
+    files, examples = {}, []
+    lines = text.split("\n")
+    pending, i = None, 0
+    while i < len(lines):
+        m = re.match(r"<!-- file: (\S+) -->", lines[i])
+        if m:
+            pending = m.group(1)
+        if lines[i].startswith("```"):
+            kind = lines[i][3:]
+            j = i + 1
+            while lines[j] != "```":
+                j += 1
+            body = lines[i + 1:j]
+            if pending and kind:
+                files[pending] = "\n".join(body) + "\n"
+                pending = None
+            if kind == "console":
+                for line in body:
+                    if line.startswith("$ "):
+                        examples.append((line[2:], []))
+                    else:
+                        examples[-1][1].append(line)
+            i = j
+        i += 1
+    return files, examples
+
+
+CONSOLE_NUMBER = re.compile(r"-?\d+\.\d+(?:e[-+]?\d+)?|-?\d+e[-+]?\d+")
+
+
+def same_line(want: str, got: str) -> bool:
+    """Equal text; numbers equal to the shown decimals (and any two below 1e-9: solver residuals)."""
+    if CONSOLE_NUMBER.sub("#", want) != CONSOLE_NUMBER.sub("#", got):
+        return False
+    for a, b in zip(CONSOLE_NUMBER.findall(want), CONSOLE_NUMBER.findall(got)):
+        x, y = float(a), float(b)
+        decimals = len(a.split(".")[1].split("e")[0]) if "." in a and "e" not in a else 12
+        if not (abs(x - y) <= 1.01 * 10.0 ** -decimals + 1e-12 or (abs(x) < 1e-9 and abs(y) < 1e-9)):
+            return False
+    return True
+
+
+def console_matches(want: list, got: list) -> bool:
+    """The printed lines match the lines a page shows (`...` stands for any run of lines)."""
+    if not want:
+        return not got
+    if want[0] == "...":
+        return any(console_matches(want[1:], got[k:]) for k in range(len(got) + 1))
+    return bool(got) and same_line(want[0], got[0]) and console_matches(want[1:], got[1:])

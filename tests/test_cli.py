@@ -156,6 +156,7 @@ def check_picture(path):
     assert red > 1e-4                                            # the dashed platform sides (tab:red)
 
 
+@pytest.mark.slow
 def test_python_m_linkwork_demo(tmp_path):
     t0 = time.perf_counter()
     r = run([sys.executable, "-m", "linkwork", "demo"], cwd=tmp_path)     # the default picture path
@@ -185,6 +186,7 @@ def test_python_m_linkwork_demo(tmp_path):
     check_numbers(out, *DEFAULT_INPUTS)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not SCRIPT.exists(), reason=f"no installed linkwork script next to {sys.executable}")
 def test_installed_script_with_chosen_inputs():
     inputs = ((0.7, 1.3, 0.4), (-10.0, 125.0, 60.0), (1.5, -0.25, 0.75), (-0.3, 0.9, 2.0))
@@ -198,6 +200,7 @@ def test_installed_script_with_chosen_inputs():
     check_numbers(r.stdout, *inputs)
 
 
+@pytest.mark.slow
 def test_ascii_terminal_gets_ascii(tmp_path):
     pic = tmp_path / "sub dir" / "demo.svg"
     pic.parent.mkdir()

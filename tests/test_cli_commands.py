@@ -31,6 +31,8 @@ import linkwork as lw
 from linkwork import report
 from linkwork.cli import main
 
+from helpers import console_matches, doc_blocks
+
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 RPS_SET = ["--set", "l1=1.2", "l2=1.0", "l3=0.8"]
 RPS_RATES = ["--rates", "l1=0.12", "l2=0.10", "l3=0.08"]
@@ -295,6 +297,63 @@ def test_analyze_puma560_file_matches_the_python_model(capsys, frame):
         assert b["expressed_in"] == ("ground" if frame == "ground" else b["name"])
 
 
+def test_analyze_a_urdf_robot_is_its_tree_model(capsys, monkeypatch):
+    """A URDF robot is the tree Model that lw.load_urdf reads: the command gives lw.kinematics of that
+    Model bit for bit, in its own body order, and never goes through the closed-loop machinery."""
+    path = Path(__file__).resolve().parent / "data" / "branchy.urdf"
+    m = lw.load_urdf(path)
+    q, qd, qdd = np.random.default_rng(4).normal(size=(3, m.nq)).tolist()
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a tree went through Mechanism.compile")
+
+    monkeypatch.setattr(lw.Mechanism, "compile", refuse)
+    doc = run_json(["analyze", str(path), "--q", *map(repr, q), "--qd", *map(repr, qd), "--qdd", *map(repr, qdd)])
+    kin = lw.kinematics(m, q, qd, qdd)
+    assert doc["mechanism"]["bodies"] == [b["name"] for b in doc["bodies"]] == list(m.names[1:])
+    assert doc["mechanism"]["coordinates"] == [c["name"] for c in doc["coordinates"]] == list(m.q_names)
+    assert not doc["mechanism"]["closed_loops"] and doc["mechanism"]["cut_joints"] == []
+    for b in doc["bodies"]:
+        i = m.body_index(b["name"])
+        for key, f in (("R", "R_WB"), ("p", "p_WB"), ("w", "w_WB_W"), ("v", "v_WB_W"), ("alpha", "alpha_WB_W"),
+                       ("a", "a_WB_W")):
+            np.testing.assert_array_equal(b[key], getattr(kin, f)[i], err_msg=(b["name"], key))
+
+
+@pytest.mark.parametrize("engine", ["numpy", "generic", "generated", "auto", "fast", "compiled"])
+def test_analyze_engines_are_the_closed_form(capsys, engine):
+    """--engine takes the library's engine names (and the older fast/compiled): each gives the closed form."""
+    th, thd, thdd = (0.4, -1.1, 0.7), (0.5, -0.3, 0.8), (0.1, 0.2, -0.1)
+    doc = run_json(["analyze", "planar_3r", "--q", *map(str, th), "--qd", *map(str, thd), "--qdd",
+                    *map(str, thdd), "--engine", engine])
+    for body, (p, v, a, wz, alz, _) in planar_3r(th, thd, thdd).items():
+        e = entry(doc, "bodies", body)
+        for key, want in (("p", p), ("v", v), ("a", a), ("w", [0, 0, wz]), ("alpha", [0, 0, alz])):
+            np.testing.assert_allclose(e[key], want, rtol=0, atol=1e-12, err_msg=(engine, body, key))
+
+
+def test_point_frames_are_frames_through_the_points_kinematics():
+    """lw.platform.frame_of_points (what the commands report for a point frame) is frame_from_points of the
+    points' positions, velocities and accelerations (point_kinematics), as a FrameMotion."""
+    m = lw.mechanisms.three_rps_ss(0.7, 1.0)
+    sol = lw.solve(m, {"l1": 1.2, "l2": 1.0, "l3": 0.8}, {"theta1": 1.2, "theta2": 1.3, "theta3": 0.2})
+    kin = sol.motion({"l1": 0.12, "l2": -0.1, "l3": 0.08}, {"l1": 0.3, "l2": 0.0, "l3": -0.2}).kinematics
+    f = lw.platform.frame_of_points(kin, ["S1", "S2", "S3"], 1, "inward", name="platform")
+    pks = [lw.point_kinematics(kin, *m.points[n]) for n in ("S1", "S2", "S3")]
+    ref = lw.frame_from_points(*(np.stack([getattr(pk, k) for pk in pks], -2) for k in "pva"), x_point=1,
+                               x_sense="inward")
+    assert f.name == "platform"
+    for got, want in ((f.R_WF, ref.R), (f.p_WF, ref.p), (f.v_WF_W, ref.pd), (f.a_WF_W, ref.pdd),
+                      (f.w_WF_W, ref.w_space), (f.alpha_WF_W, ref.alpha_space), (f.w_WF_F, ref.w_body),
+                      (f.alpha_WF_F, ref.alpha_body)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    still = lw.platform.frame_of_points(sol.kinematics, ["S1", "S2", "S3"])
+    assert still.w_WF_W is None and still.a_WF_W is None
+    still_inward = lw.platform.frame_of_points(sol.kinematics, ["S1", "S2", "S3"], 1, "inward")
+    np.testing.assert_array_equal(still_inward.R_WF, f.R_WF)        # the pose does not depend on the rates
+    np.testing.assert_array_equal(still.p_WF, f.p_WF)
+
+
 def test_analyze_on_a_closed_loop_file_warns_when_the_loops_are_open(capsys):
     cap = run_main(["analyze", "three_rps", "--q", *["0"] * 9, "--point", "S1", "--json"], capsys)
     doc = valid(json.loads(cap.out))
@@ -312,6 +371,7 @@ def check_rps_doc(doc, body_frame=False):
     assert {c["role"] for c in th} == {"passive"} and coord(doc, "l2")["role"] == "actuated"
 
 
+@pytest.mark.slow
 def test_solve_three_rps_json_in_a_subprocess(tmp_path):
     """The real command on the shipped 3-RPS: passive angles, platform pose and velocity as in the docs
     and as the Python API gives for the SS-pair form."""
@@ -532,6 +592,7 @@ def test_symbolic_loop_rows_name_what_they_constrain(capsys):
 
 
 # ============================================================== plot, animate
+@pytest.mark.slow
 def test_plot_writes_real_pictures(tmp_path, capsys):
     png = tmp_path / "rps.png"
     out = run_main(["plot", "three_rps", *RPS_SET, "-o", str(png), "--frames"], capsys).out
@@ -548,6 +609,7 @@ def test_plot_writes_real_pictures(tmp_path, capsys):
     assert image_stats(arm)[1] > 0.01
 
 
+@pytest.mark.slow
 def test_plot_in_a_subprocess_with_the_installed_script(tmp_path):
     r = subprocess_run(["plot", "four_bar", "--set", "theta2=1.0", "-o", "four_bar.png"], cwd=tmp_path)
     assert r.returncode == 0 and r.stderr == "", r.stderr
@@ -555,6 +617,7 @@ def test_plot_in_a_subprocess_with_the_installed_script(tmp_path):
     assert shape[0] > 300 and 0.01 < ink < 0.9 and colours > 10
 
 
+@pytest.mark.slow
 def test_animate_follows_the_trajectory(tmp_path, capsys):
     from PIL import Image
 
@@ -576,6 +639,7 @@ def test_animate_follows_the_trajectory(tmp_path, capsys):
 
 
 # ============================================================== sweep
+@pytest.mark.slow
 def test_sweep_slider_crank_history(tmp_path, capsys):
     out_csv, pic = tmp_path / "slider.csv", tmp_path / "slider.png"
     cap = run_main(["sweep", "slider_crank", "--range", "theta=0:2*pi:37", "--rates", "theta=2", "--output", "slider",
@@ -636,7 +700,7 @@ def test_solve_lists_the_driven_distances_as_actuated_coordinates(capsys):
     assert re.search(r"^\s+l6\s+B6-P6\s+P\s+actuated\s+1\.060000", text, re.M), text
 
 
-@pytest.mark.parametrize("engine", ["compiled", "numpy"])
+@pytest.mark.parametrize("engine", [pytest.param("compiled", marks=pytest.mark.slow), "numpy"])
 def test_sweep_engines_give_the_same_tree(tmp_path, capsys, engine):
     base = ["sweep", "planar_3r", "--range", "theta2=0:90:5", "theta3=-30:30:3", "--deg", "--rates", "theta1=1",
             "--output", "tool", "--quiet"]
@@ -649,6 +713,7 @@ def test_sweep_engines_give_the_same_tree(tmp_path, capsys, engine):
         np.testing.assert_allclose([float(x[k]) for k in x], [float(y[k]) for k in x], rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_sweep_in_a_subprocess_tree_and_no_bar(tmp_path):
     r = subprocess_run(["sweep", "planar_3r", "--range", "theta2=0:90:4", "--deg", "--set", "theta1=90",
                         "--output", "tool", "-o", "arm.csv"], cwd=tmp_path)
@@ -671,6 +736,7 @@ def test_sweep_in_a_subprocess_tree_and_no_bar(tmp_path):
     (["analyze", "planar_3r", "--q", "0", "0", "foo(1)"], "cannot read 'foo(1)'"),
     (["analyze", "planar_3r", "--q", "0", "0", "0", "--body", "link9"], "no body or point frame named 'link9'"),
     (["analyze", "planar_3r"], "--q"),
+    (["analyze", "planar_3r", "--q", "0", "0", "0", "--engine", "gpu"], "invalid choice: 'gpu'"),
     (["solve", "planar_3r", "--set", "0", "0", "0"], "is a tree"),
     (["solve", "three_rps", "--set", "l1=1.2", "l2=1.0"], "missing l3"),
     (["solve", "three_rps", "--set", "0.1", "0.1", "0.1"], "did not converge"),
@@ -721,6 +787,7 @@ def test_csv_errors_and_singularities(tmp_path, capsys, monkeypatch):
         main(flat + ["--rates", "1", "--debug"])
 
 
+@pytest.mark.slow
 def test_bad_input_in_a_subprocess(tmp_path):
     r = subprocess_run(["analyze", "planar_3r", "--q", "1", "2"], cwd=tmp_path)
     assert r.returncode == 2 and r.stdout == ""
@@ -728,62 +795,11 @@ def test_bad_input_in_a_subprocess(tmp_path):
 
 
 # ============================================================== docs/cli.md
-def _doc_blocks(text):
-    """(files to write {name: text}, [(command, expected lines)]) of docs/cli.md's examples."""
-    files, examples = {}, []
-    lines = text.split("\n")
-    pending, i = None, 0
-    while i < len(lines):
-        m = re.match(r"<!-- file: (\S+) -->", lines[i])
-        if m:
-            pending = m.group(1)
-        if lines[i].startswith("```"):
-            kind = lines[i][3:]
-            j = i + 1
-            while lines[j] != "```":
-                j += 1
-            body = lines[i + 1:j]
-            if pending and kind:
-                files[pending] = "\n".join(body) + "\n"
-                pending = None
-            if kind == "console":
-                for line in body:
-                    if line.startswith("$ "):
-                        examples.append((line[2:], []))
-                    else:
-                        examples[-1][1].append(line)
-            i = j
-        i += 1
-    return files, examples
-
-
-_NUM = re.compile(r"-?\d+\.\d+(?:e[-+]?\d+)?|-?\d+e[-+]?\d+")
-
-
-def _same_line(want: str, got: str) -> bool:
-    """Equal text; numbers equal to the shown decimals (and any two below 1e-9: solver residuals)."""
-    if _NUM.sub("#", want) != _NUM.sub("#", got):
-        return False
-    for a, b in zip(_NUM.findall(want), _NUM.findall(got)):
-        x, y = float(a), float(b)
-        decimals = len(a.split(".")[1].split("e")[0]) if "." in a and "e" not in a else 12
-        if not (abs(x - y) <= 1.01 * 10.0 ** -decimals + 1e-12 or (abs(x) < 1e-9 and abs(y) < 1e-9)):
-            return False
-    return True
-
-
-def _matches(want: list, got: list) -> bool:
-    if not want:
-        return not got
-    if want[0] == "...":
-        return any(_matches(want[1:], got[k:]) for k in range(len(got) + 1))
-    return bool(got) and _same_line(want[0], got[0]) and _matches(want[1:], got[1:])
-
-
+@pytest.mark.slow
 def test_docs_examples(tmp_path, capsys, monkeypatch):
     """Every example of docs/cli.md runs, and prints what the page shows."""
     monkeypatch.chdir(tmp_path)
-    files, examples = _doc_blocks((DOCS / "cli.md").read_text(encoding="utf-8"))
+    files, examples = doc_blocks((DOCS / "cli.md").read_text(encoding="utf-8"))
     for name, text in files.items():
         Path(name).write_text(text)
     assert len(examples) >= 18
@@ -796,7 +812,7 @@ def test_docs_examples(tmp_path, capsys, monkeypatch):
         cap = capsys.readouterr()
         got = (cap.out + cap.err).rstrip("\n").split("\n")
         assert rc == (2 if any(w.startswith("linkwork: error:") for w in want) else 0), (cmd, cap.err)
-        assert _matches(want, got), f"{cmd}\n--- docs/cli.md shows:\n" + "\n".join(want) + \
+        assert console_matches(want, got), f"{cmd}\n--- docs/cli.md shows:\n" + "\n".join(want) + \
             "\n--- the command prints:\n" + "\n".join(got)
     for picture in ("three_rps.png", "four_bar.svg", "four_bar.gif", "slider.png", "demo.png"):
         assert Path(picture).stat().st_size > 5000, picture

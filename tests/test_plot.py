@@ -39,6 +39,7 @@ def test_segments_follow_the_chain_geometry():
     assert g["joint_types"] == ["R", "R", "R", "fixed"]
 
 
+@pytest.mark.slow
 def test_svg_and_animation(tmp_path):
     m = random_tree(5, seed=2)
     q, _, _ = random_state(m, (6,), seed=1)

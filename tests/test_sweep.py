@@ -28,7 +28,9 @@ import linkwork as lw
 from linkwork.cli import main
 from linkwork.errors import InputError
 from linkwork.loops import LoopWarning
-from linkwork.sweep import MANIFEST, SweepResult, _dumps, _Grid, _linspace_at, load_sweep, sweep
+from linkwork.sweep import FAST_MIN, MANIFEST, SweepResult, execute, load_sweep, make_plan, sweep
+from linkwork.sweep.inputs import Grid, linspace_at
+from linkwork.sweep.run import dumps
 
 UR5 = lw.mechanisms.ur5()
 # the UR5 with a named point: a tool tip 0.1 m along link6's z axis
@@ -75,7 +77,7 @@ def children() -> set:
 
 
 # ============================================================== in-process: trees
-@pytest.mark.parametrize("engine", ["fast", "compiled", "numpy"])
+@pytest.mark.parametrize("engine", ["fast", pytest.param("compiled", marks=pytest.mark.slow), "numpy"])
 def test_tree_in_process_equals_kinematics(engine):
     q, qd, qdd = ur5_state(5000)
     res = sweep(UR5_TOOL, q, qd=qd, qdd=qdd, outputs=["q", *KIN_FIELDS, "link6", "tool0"], chunk=1234,
@@ -119,7 +121,7 @@ def test_tree_results_do_not_depend_on_the_chunk_and_bodies_select():
 # ============================================================== grids
 def test_grid_specs_expand_in_meshgrid_order_lazily():
     for a, b, n in [(0, 1, 5), (0, 2 * np.pi, 73), (1.0, 1.0, 4), (3, -2, 1), (0.1, 0.7, 1000), (-1e-300, 1e-300, 7)]:
-        np.testing.assert_array_equal(_linspace_at(float(a), float(b), n, np.arange(n)), np.linspace(a, b, n))
+        np.testing.assert_array_equal(linspace_at(float(a), float(b), n, np.arange(n)), np.linspace(a, b, n))
     spec = {"q3": (0.0, 1.0, 4), "q1": (-1.0, 2.0, 3), "q2": 0.5, "q4": 0.0, "q5": (0.0, 0.2, 2), "q6": -1.0}
     res = sweep(UR5, spec, outputs=["q"], chunk=5, progress=False)
     g3, g1, g5 = np.meshgrid(np.linspace(0, 1, 4), np.linspace(-1, 2, 3), np.linspace(0, 0.2, 2), indexing="ij")
@@ -129,7 +131,7 @@ def test_grid_specs_expand_in_meshgrid_order_lazily():
         {"name": "q3", "start": 0.0, "stop": 1.0, "steps": 4}, {"name": "q1", "start": -1.0, "stop": 2.0, "steps": 3},
         {"name": "q5", "start": 0.0, "stop": 0.2, "steps": 2}]}
     # a 10⁸-point grid: any chunk of rows is made on its own
-    big = _Grid(UR5.q_names, ((0, 0.0, 1.0, 1000), (1, -1.0, 1.0, 1000), (2, 0.0, 3.0, 100)), ((3, 0.0), (4, 0.0),
+    big = Grid(UR5.q_names, ((0, 0.0, 1.0, 1000), (1, -1.0, 1.0, 1000), (2, 0.0, 3.0, 100)), ((3, 0.0), (4, 0.0),
                                                                                            (5, 0.0)))
     assert big.n == 10**8
     rows = big.rows(54_321_000, 54_321_005)
@@ -222,6 +224,7 @@ def test_out_dir_round_trip_and_manifest(tmp_path):
         load_sweep(tmp_path)
 
 
+@pytest.mark.slow
 def test_out_dir_memory_is_bounded_by_the_chunk(tmp_path):
     """200 000 samples × every field ≈ 270 MB of results; written chunk by chunk, the sweep's own
     allocations stay far below that."""
@@ -237,6 +240,44 @@ def test_out_dir_memory_is_bounded_by_the_chunk(tmp_path):
     k = 123_456
     ref = lw.kinematics(UR5, np.asarray(res["q"][k:k + 3]), np.ones(6), np.ones(6))
     np.testing.assert_allclose(res["a_WB_W"][k:k + 3], ref.a_WB_W, rtol=0, atol=1e-12)
+
+
+# ============================================================== engines, plans
+def test_engine_names_aliases_and_the_manifest():
+    """engine= takes the library's names (numpy, generic, generated, auto) and the older fast/compiled; the
+    manifest records the canonical name of the engine that ran ('auto': numpy below FAST_MIN samples)."""
+    q, qd, qdd = ur5_state(300, seed=5)
+    ref = sweep(UR5, q, qd=qd, qdd=qdd, engine="numpy", progress=False)
+    assert ref.manifest["engine"] == "numpy" and sweep(UR5, q, progress=False).manifest["engine"] == "numpy"
+    for new, old in (("generic", "fast"), ("generated", "compiled")):
+        a = sweep(UR5, q, qd=qd, qdd=qdd, engine=new, progress=False)
+        b = sweep(UR5, q, qd=qd, qdd=qdd, engine=old, progress=False)
+        same(a, b)
+        assert a.manifest["engine"] == b.manifest["engine"] == new
+        for k in ref.keys():
+            np.testing.assert_allclose(a[k], ref[k], rtol=0, atol=1e-12, err_msg=(new, k))
+    big = sweep(UR5, np.zeros((FAST_MIN, 6)), outputs=["link6.p"], progress=False)
+    assert big.manifest["engine"] == "generic"
+
+
+def test_a_plan_is_checked_first_and_run_later(tmp_path):
+    """make_plan checks everything and writes nothing; execute runs the (immutable) plan."""
+    q = ur5_state(100, seed=6)[0]
+    d = tmp_path / "later"
+    plan = make_plan(UR5, q, outputs=["link6.p", "q"], chunk=30, out_dir=d)
+    assert not d.exists()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        plan.n = 5
+    assert plan.n == 100 and plan.chunks == ((0, 30), (30, 60), (60, 90), (90, 100))
+    assert [(j.lo, j.hi) for j in plan.jobs(False)] == list(plan.chunks)
+    assert [f.name for f in plan.task.fields] == ["link6.p", "q"] and plan.task.engine == "numpy"
+    res = execute(plan, progress=False)
+    assert res.out_dir == d and (d / MANIFEST).exists()
+    same(res, sweep(UR5, q, outputs=["link6.p", "q"], chunk=30, progress=False))
+    with pytest.raises(InputError, match="already holds a sweep"):
+        make_plan(UR5, q, out_dir=d)
+    with pytest.raises(InputError, match="engine must be"):
+        make_plan(UR5, q, engine="fastest")
 
 
 # ============================================================== errors
@@ -279,6 +320,7 @@ def test_bad_inputs_are_input_errors(system, kwargs, words):
     assert words in str(e.value), str(e.value)
 
 
+@pytest.mark.slow
 def test_dask_stays_optional():
     code = ("import sys, numpy as np, linkwork as lw\n"
             "from linkwork.sweep import sweep\n"
@@ -304,19 +346,20 @@ def test_models_and_mechanisms_travel_to_workers():
 
     with pytest.raises(TypeError):              # why sweep pickles with its own reducer: frames is a mappingproxy
         pickle.dumps(UR5)
-    m = pickle.loads(_dumps(UR5))
+    m = pickle.loads(dumps(UR5))
     assert m.names == UR5.names and dict(m.frames).keys() == dict(UR5.frames).keys()
     q, qd, qdd = ur5_state(50)
     np.testing.assert_array_equal(lw.kinematics(m, q, qd, qdd).a_WB_B, lw.kinematics(UR5, q, qd, qdd).a_WB_B)
     rps = lw.mechanisms.three_rps_ss(0.7, 1.0)
     rps.compile()
-    copy = pickle.loads(_dumps(rps))
+    copy = pickle.loads(dumps(rps))
     assert copy._compiled == {} and rps._compiled            # the caller's caches stay; the copy has none
     act = {"l1": 1.2, "l2": 1.0, "l3": 0.8}
     np.testing.assert_array_equal(lw.solve(copy, act).q_tree, lw.solve(rps, act).q_tree)
 
 
 # ============================================================== Dask: a LocalCluster of 2 worker processes
+@pytest.mark.slow
 def test_distributed_equals_in_process(tmp_path, capsys):
     before = children()
     q, qd, qdd = ur5_state(40_000, seed=3)
@@ -362,6 +405,7 @@ def test_distributed_equals_in_process(tmp_path, capsys):
     assert new_children(before) == []
 
 
+@pytest.mark.slow
 def test_scheduler_local_starts_and_closes_its_cluster():
     before = children()
     spec = {"q1": (-1.0, 1.0, 40), "q2": (0.0, 2.0, 50), "q3": 0.1, "q4": 0.2, "q5": 0.3, "q6": 0.4}

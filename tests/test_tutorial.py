@@ -4,7 +4,7 @@ and its commands print what the page shows."""
 import shlex
 from pathlib import Path
 
-from test_cli_commands import _doc_blocks, _matches
+from helpers import console_matches, doc_blocks
 
 from linkwork.cli import main
 
@@ -33,13 +33,13 @@ def test_tutorial_python_blocks_run():
 
 def test_tutorial_commands_print_what_the_page_shows(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    _, examples = _doc_blocks(DOC.read_text(encoding="utf-8"))
+    _, examples = doc_blocks(DOC.read_text(encoding="utf-8"))
     assert {shlex.split(c)[1] for c, _ in examples} >= {"symbolic", "analyze", "mobility", "solve", "demo"}
     for cmd, want in examples:
         rc = main(shlex.split(cmd)[1:])
         cap = capsys.readouterr()
         got = (cap.out + cap.err).rstrip("\n").split("\n")
         assert rc == 0, (cmd, cap.err)
-        assert _matches(want, got), f"{cmd}\n--- the page shows:\n" + "\n".join(want) + "\n--- printed:\n" + \
+        assert console_matches(want, got), f"{cmd}\n--- the page shows:\n" + "\n".join(want) + "\n--- printed:\n" + \
             "\n".join(got)
     assert (tmp_path / "tutorial-demo.png").stat().st_size > 5000

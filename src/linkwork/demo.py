@@ -29,7 +29,9 @@ linkwork demo: the lecture's planar 3R arm (lecture 8, slides 55:20-1:05:53)
 from __future__ import annotations
 
 import math
+import os
 import sys
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -37,9 +39,11 @@ import numpy as np
 from . import symbolic
 from .errors import InputError
 from .kinematics import kinematics
-from .mechanisms import planar_3r
-from .report import _wrap as report_wrap
-from .report import width as _width
+from .loops import solve
+from .mechanisms import planar_3r, three_rps_ss
+from .platform import frame_of_points
+from .plot import draw, pyplot
+from .report import supports_unicode, table, width as _width, wrap_terms
 
 __all__ = ["DEFAULTS", "DEFAULT_PICTURE", "RPS", "report", "run", "write_picture"]
 
@@ -80,7 +84,7 @@ def _label(sym: str, frame: int, body: int, unicode: bool) -> str:
 
 
 def _wrap(s: str, indent: int, width: int = _WIDTH) -> list[str]:
-    return report_wrap(s, indent, width)
+    return wrap_terms(s, indent, width)
 
 
 def _vector_lines(label: str, vec, unicode: bool) -> list[str]:
@@ -235,23 +239,12 @@ def report(lengths=DEFAULTS["lengths"], theta_deg=DEFAULTS["theta_deg"], theta_d
     return "\n".join(lines) + "\n"
 
 
-def _supports_unicode(stream) -> bool:
-    enc = getattr(stream, "encoding", None) or "ascii"
-    try:
-        "θ̇₁²ω̇ⁱ–°".encode(enc)
-    except (UnicodeEncodeError, LookupError):
-        return False
-    return True
-
-
 def run(out=None, *, unicode: bool | None = None, picture: str | None = DEFAULT_PICTURE, **inputs) -> int:
     """Write :func:`report` to ``out`` (default stdout); Unicode if the stream can encode it.
     Then write the picture of both mechanisms to ``picture`` (None: no picture) and say where."""
-    import os
-
     out = sys.stdout if out is None else out
     if unicode is None:
-        unicode = _supports_unicode(out)
+        unicode = supports_unicode(out)
     if picture:
         _check_picture_path(picture)
     out.write(report(unicode=unicode, **inputs))
@@ -270,9 +263,6 @@ def run(out=None, *, unicode: bool | None = None, picture: str | None = DEFAULT_
 # ----------------------------------------------------------------------------- the 3-RPS
 def _rps():
     """The 3-RPS (SS-pair form) solved in the slide's assembly mode, with its velocity level."""
-    from .loops import solve
-    from .mechanisms import three_rps_ss
-
     m = three_rps_ss(RPS["a"], RPS["b"])
     sol = solve(m, {f"l{i}": v for i, v in enumerate(RPS["l"], 1)},
                 {f"theta{i}": v for i, v in enumerate(RPS["guess"], 1)})
@@ -281,10 +271,8 @@ def _rps():
 
 
 def _rps_lines(unicode: bool) -> list[str]:
-    from .report import table
-
     m, sol, mot = _rps()
-    f = mot.frame("platform")
+    f = frame_of_points(mot.kinematics, *m.point_frames["platform"])
     theta = [float(sol.q[f"theta{i}"]) for i in (1, 2, 3)]
     theta_dot = [float(mot.qd[f"theta{i}"]) for i in (1, 2, 3)]
     R, p = np.asarray(f.R, float), np.asarray(f.p, float)
@@ -304,9 +292,9 @@ def _rps_lines(unicode: bool) -> list[str]:
     rot = table(["", "x axis", "y axis", "z axis"], [[f"  {c}"] + [_fmt(R[k, j]) for j in range(3)]
                                                        for k, c in enumerate("xyz")])
     vel = [[f"{thd}{i} [rad/s]", _fmt(theta_dot[i - 1])] for i in (1, 2, 3)]
-    vel += [[f"centroid v{c} [m/s]", _fmt(f.pd[k])] for k, c in enumerate("xyz")]
-    vel += [[f"{w}{c} space [rad/s]", _fmt(f.w_space[k])] for k, c in enumerate("xyz")]
-    vel += [[f"{w}{c} body [rad/s]", _fmt(f.w_body[k])] for k, c in enumerate("xyz")]
+    vel += [[f"centroid v{c} [m/s]", _fmt(f.v_WF_W[k])] for k, c in enumerate("xyz")]
+    vel += [[f"{w}{c} space [rad/s]", _fmt(f.w_WF_W[k])] for k, c in enumerate("xyz")]
+    vel += [[f"{w}{c} body [rad/s]", _fmt(f.w_WF_F[k])] for k, c in enumerate("xyz")]
     return [
         f"The lecture's 3-RPS: a = {RPS['a']:g} m, b = {RPS['b']:g} m, l = {tup(RPS['l'])} m "
         f"(solved from {th} {'≈' if unicode else '~'} {tup(RPS['guess'])} rad, the slide's start)",
@@ -328,8 +316,6 @@ def _rps_lines(unicode: bool) -> list[str]:
 
 
 def _check_picture_path(path) -> None:
-    from pathlib import Path
-
     p = Path(path)
     if p.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"--picture {str(path)!r}: the file name must end in .png, .svg or .pdf")
@@ -340,16 +326,13 @@ def _check_picture_path(path) -> None:
 def write_picture(path, lengths=DEFAULTS["lengths"], theta_deg=DEFAULTS["theta_deg"], **_ignored) -> str:
     """Draw the planar 3R (at ``theta_deg``) and the 3-RPS (the slide's mode; dashed: the SS pairs) side by
     side and write the picture to ``path`` (.png, .svg, .pdf).  Returns ``path``."""
-    from .plot import draw
-    from .report import _pyplot
-
     _check_picture_path(path)
     lengths = _triple(lengths, "lengths")
     arm = planar_3r(*lengths)
     kin_arm = kinematics(arm, np.radians(_triple(theta_deg, "theta")))
     m, sol, _ = _rps()
     kin_rps = sol.kinematics
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(11, 5.5))
     ax1 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")

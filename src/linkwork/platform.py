@@ -38,9 +38,10 @@ import numpy as np
 
 from . import backend as bk
 from .errors import InputError
+from .framemotion import FrameMotion
 from .so3 import cross, transpose, vee
 
-__all__ = ["PointFrame", "frame_from_points", "angular_velocity", "angular_acceleration"]
+__all__ = ["PointFrame", "frame_from_points", "frame_of_points", "angular_velocity", "angular_acceleration"]
 
 
 def angular_velocity(R, Rd, frame: str = "space"):
@@ -171,3 +172,33 @@ def frame_from_points(points, velocities=None, accelerations=None, x_point: int 
     y = _cross3(z, x)
     R = [None if x[k] is None else np.stack([x[k], y[k], z[k]], axis=-1) for k in range(3)]
     return PointFrame(R[0], c[0], R[1], c[1], R[2], c[2])
+
+
+def frame_of_points(kin, names, x_point: int = 0, x_sense: str = "outward", name: str = "") -> FrameMotion:
+    """The frame through named points of a kinematics result (a platform through its joint centres).
+
+    Each of ``names`` is a body or named frame of ``kin.model`` (a mechanism's points are
+    frames of its tree).  With their positions p_WQ (and v_WQ_W, a_WQ_W when ``kin`` has
+    rates) from :meth:`~linkwork.kinematics.Kinematics.frame`, the frame is
+    :func:`frame_from_points` of them, returned as a
+    :class:`~linkwork.framemotion.FrameMotion`:
+
+        R_WF, p_WF = R, p                 w_WF_W = vee(Ṙ Rᵀ)          v_WF_W = ṗ
+        alpha_WF_W = vee(R̈ Rᵀ + Ṙ Ṙᵀ)      a_WF_W = p̈
+
+    >>> import numpy as np, linkwork as lw
+    >>> b = lw.ModelBuilder(); _ = b.add_body("disc", joint="R")
+    >>> for k in range(3):
+    ...     _ = b.add_frame(f"S{k + 1}", "disc", xyz=(np.cos(2 * np.pi * k / 3), np.sin(2 * np.pi * k / 3), 0))
+    >>> f = frame_of_points(lw.kinematics(b.build(), [0.0], [2.0]), ["S1", "S2", "S3"])
+    >>> np.round(f.w_WF_W, 12) + 0.0, np.round(f.R_WF, 12) + 0.0
+    (array([0., 0., 2.]), array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]]))
+    """
+    fms = [kin.frame(n) for n in names]
+    P = np.stack([f.p_WF for f in fms], -2)
+    V = None if fms[0].v_WF_W is None else np.stack([f.v_WF_W for f in fms], -2)
+    A = None if fms[0].a_WF_W is None else np.stack([f.a_WF_W for f in fms], -2)
+    f = frame_from_points(P, V, A, x_point=x_point, x_sense=x_sense)
+    return FrameMotion(f.R, f.p, f.w_space, f.pd, f.alpha_space, f.pdd, name=name)

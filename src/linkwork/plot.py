@@ -5,7 +5,8 @@ each body is drawn as the segments parent origin → joint location → body
 origin, where the joint location is the joint frame's origin
 ``p_WP + R_WP p_PJ``.  Revolute joints are circles, prismatic joints squares,
 the ground a triangle; named frames are dots, and ``frames=True`` draws each
-body's x/y/z axes in red/green/blue.
+body's x/y/z axes in red/green/blue.  :func:`animate` writes a GIF along a batch,
+:func:`sweep_plot` the histories or the workspace of a sweep (``linkwork sweep --plot``).
 
 >>> import linkwork as lw
 >>> m = lw.mechanisms.planar_3r(1.0, 0.8, 0.5)
@@ -16,15 +17,19 @@ body's x/y/z axes in red/green/blue.
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 from .errors import InputError
 from .kinematics import Kinematics
+from .points import point_kinematics
 
-__all__ = ["draw", "segments", "closure_segments", "virtual_bodies", "animate", "save"]
+__all__ = ["draw", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot"]
 
 
-def _mpl():
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend (imported on first use), or an ImportError naming the plot extra."""
     try:
         import matplotlib
 
@@ -76,8 +81,6 @@ def closure_segments(loops, kin: Kinematics, index=()) -> dict:
     is closed) and each distance constraint between its two points; driven distances
     (actuated legs) are solid ``links``.
     """
-    from .points import point_kinematics
-
     lm = loops.compile() if hasattr(loops, "compile") else loops
     tree = lm.tree
     out = {"links": [], "joints": [], "dashed": []}
@@ -167,7 +170,7 @@ def draw(kin: Kinematics, ax=None, index=(), frames: bool = False, labels: bool 
 
     ``loops``: the :class:`~linkwork.loops.LoopModel` (or Mechanism) that ``kin``
     solves, to draw its cut joints and distance constraints too (:func:`closure_segments`)."""
-    plt = _mpl()
+    plt = pyplot()
     g = segments(kin, index, virtual_bodies(loops) if loops is not None else ())
     if ax is None:
         fig = plt.figure(figsize=(6, 6))
@@ -200,13 +203,13 @@ def _square(ax, c, r):
 def save(fig, path) -> None:
     """Write a figure to ``path`` (format from the suffix: png, svg, pdf)."""
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    _mpl().close(fig)
+    pyplot().close(fig)
 
 
 def animate(kin: Kinematics, path, fps: int = 15, frames: bool = False, title: str | None = None,
             loops=None) -> None:
     """Write a GIF animation (Pillow) of a batched result (T, nb, …); ``loops`` as in :func:`draw`."""
-    plt = _mpl()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     if len(kin.batch_shape) != 1 or kin.batch_shape[0] < 2:
@@ -231,4 +234,44 @@ def animate(kin: Kinematics, path, fps: int = 15, frames: bool = False, title: s
 
     anim = FuncAnimation(fig, frame, frames=T, interval=1000 / fps)
     anim.save(str(path), writer=PillowWriter(fps=fps))
+    plt.close(fig)
+
+
+def sweep_plot(path, header: Sequence[str], rows: Sequence[Sequence[float]], swept: Sequence[str],
+               outputs: Sequence[str], title: str = "") -> None:
+    """Plot a sweep: with one swept input, every output column against it (positions, velocities,
+    the coordinates); with several, the outputs' positions as a 3D point cloud (the workspace)."""
+    plt = pyplot()
+    data = np.asarray(rows, dtype=float).reshape(-1, len(header))
+    col = {h: i for i, h in enumerate(header)}
+    if len(swept) == 1:
+        x = data[:, col[swept[0]]]
+        groups = [("position [m]", [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("x", "y", "z")]),
+                  ("velocity [m/s]", [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("vx", "vy", "vz")]),
+                  ("angular velocity [rad/s]",
+                   [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("wx", "wy", "wz")]),
+                  ("coordinates [rad or m]", [h for h in header if "." not in h and h != swept[0]])]
+        groups = [(t, hs) for t, hs in groups if hs]
+        fig, axes = plt.subplots(len(groups), 1, figsize=(7, 2.6 * len(groups)), sharex=True, squeeze=False)
+        for ax, (t, hs) in zip(axes[:, 0], groups):
+            for h in hs:
+                ax.plot(x, data[:, col[h]], label=h)
+            ax.set_ylabel(t)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7, ncol=3, loc="best")
+        axes[-1, 0].set_xlabel(swept[0])
+        if title:
+            axes[0, 0].set_title(title)
+    else:
+        fig = plt.figure(figsize=(6, 6))
+        ax = fig.add_subplot(projection="3d")
+        c = data[:, col[swept[0]]]
+        for o in outputs:
+            ax.scatter(data[:, col[f"{o}.x"]], data[:, col[f"{o}.y"]], data[:, col[f"{o}.z"]], c=c, s=6,
+                       cmap="viridis", label=o)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        ax.set_title(f"{title + ': ' if title else ''}workspace over {', '.join(swept)} (colour: {swept[0]})")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)

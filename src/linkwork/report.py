@@ -24,19 +24,25 @@ tool   -0.250000
 
 from __future__ import annotations
 
+import csv
+import importlib.metadata
 import json
 import math
 import sys
 import unicodedata
+from importlib import resources
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
+
+from .plot import sweep_plot  # noqa: F401  (documented here too: the CLI's sweep pictures)
 
 __all__ = [
     "SCHEMA_ID", "SCHEMA_NAME", "SCHEMA_VERSION", "UNITS", "schema", "document", "to_json",
     "fmt", "table", "width", "rigid_entry", "point_entry", "coordinate_entry",
     "kinematics_text", "modes_text", "mobility_text", "vector_lines", "matrix_lines",
-    "write_csv", "Progress",
+    "write_csv", "Progress", "json_number", "wrap_terms", "supports_unicode", "package_version", "sweep_plot",
+    "equation_lines", "tidy", "ascii_text", "SUBSCRIPT",
 ]
 
 SCHEMA_NAME = "linkwork.result"
@@ -60,16 +66,45 @@ UNITS = {
 
 
 # ----------------------------------------------------------------------------- JSON
+def package_version() -> str:
+    """linkwork's version, as installed (the documents' ``linkwork_version``).
+
+    >>> package_version().count(".") >= 1
+    True
+    """
+    try:
+        return importlib.metadata.version("linkwork")
+    except importlib.metadata.PackageNotFoundError:     # pragma: no cover - a source tree never installed
+        return "unknown"
+
+
+def supports_unicode(stream) -> bool:
+    """Whether ``stream``'s encoding can write the symbols of the tables (θ̇₁²ω̇ⁱ–°); else plain ASCII.
+
+    >>> import io
+    >>> supports_unicode(io.TextIOWrapper(io.BytesIO(), encoding="ascii"))
+    False
+    """
+    enc = getattr(stream, "encoding", None) or "ascii"
+    try:
+        "θ̇₁²ω̇ⁱ–°".encode(enc)
+    except (UnicodeEncodeError, LookupError):
+        return False
+    return True
+
+
 def schema() -> dict:
     """The JSON Schema (draft 2020-12) of the documents, read from the package data."""
-    from importlib import resources
-
     text = resources.files("linkwork").joinpath("schema/result.schema.json").read_text(encoding="utf-8")
     return json.loads(text)
 
 
-def _num(x):
-    """A JSON number (None for NaN/inf, which JSON cannot hold)."""
+def json_number(x):
+    """A JSON number (None for NaN/inf, which JSON cannot hold).
+
+    >>> json_number(2), json_number(float("nan"))
+    (2.0, None)
+    """
     if x is None:
         return None
     v = float(x)
@@ -80,13 +115,13 @@ def _list(x):
     if x is None:
         return None
     a = np.asarray(x, dtype=float)
-    return [_list(r) for r in a] if a.ndim > 1 else [_num(v) for v in a]
+    return [_list(r) for r in a] if a.ndim > 1 else [json_number(v) for v in a]
 
 
 def coordinate_entry(name: str, joint: str, kind: str, role: str, q, qd=None, qdd=None) -> dict:
     """One joint coordinate: ``kind`` "R" (rad) or "P" (m); ``role`` input/actuated/passive/cut."""
     return {"name": name, "joint": joint, "type": kind, "role": role, "unit": "rad" if kind == "R" else "m",
-            "q": _num(q), "qd": _num(qd), "qdd": _num(qdd)}
+            "q": json_number(q), "qd": json_number(qd), "qdd": json_number(qdd)}
 
 
 def rigid_entry(name: str, R, p, w=None, v=None, alpha=None, a=None, expressed_in: str = "ground",
@@ -108,9 +143,7 @@ def point_entry(name: str, body: str, p, v=None, a=None, expressed_in: str = "gr
 def document(command: str, mechanism: Mapping, **sections) -> dict:
     """A result document: the schema's header, ``mechanism`` (name, source, closed_loops,
     coordinates, actuated, bodies), then the command's sections (``None`` ones left out)."""
-    from . import __version__
-
-    doc = {"schema": SCHEMA_NAME, "schema_version": SCHEMA_VERSION, "linkwork_version": __version__,
+    doc = {"schema": SCHEMA_NAME, "schema_version": SCHEMA_VERSION, "linkwork_version": package_version(),
            "command": command, "mechanism": dict(mechanism), "units": dict(UNITS)}
     order = ["frame", "coordinates", "solver", "singularity", "mode", "bodies", "points", "point_frames",
              "output", "search", "modes", "mobility"]
@@ -425,7 +458,7 @@ def tidy(x):
 
 def equation_lines(label: str, text: str, cols: int = 100) -> list[str]:
     """``  label:`` and the equation ``text = 0`` below it, wrapped at its top-level + and −."""
-    body = _wrap(text + " = 0", 6, cols)
+    body = wrap_terms(text + " = 0", 6, cols)
     return [f"  {label}:"] + ["    " + (b if k == 0 else "  " + b) for k, b in enumerate(body)]
 
 
@@ -442,7 +475,12 @@ def _split_terms(s: str) -> list[str]:
     return parts
 
 
-def _wrap(s: str, indent: int, cols: int) -> list[str]:
+def wrap_terms(s: str, indent: int, cols: int) -> list[str]:
+    """Lines of at most ``cols`` columns (after ``indent``) of the expression ``s``, broken between its terms.
+
+    >>> wrap_terms("a + b + c", 0, 6)
+    ['a + b', '+ c']
+    """
     lines, cur = [], ""
     for term in _split_terms(s):
         piece = term if not cur else " " + term
@@ -467,7 +505,7 @@ def vector_lines(label: str, texts: Sequence[str], one_line: str, cols: int = 10
     out = []
     for k, (name, c) in enumerate(zip(names, texts)):
         first = f"{head if k == 0 else pad}{name}: "
-        wrapped = _wrap(c, width(first) + 2, cols)
+        wrapped = wrap_terms(c, width(first) + 2, cols)
         out.append(first + wrapped[0])
         out += [" " * (width(first) + 2) + w for w in wrapped[1:]]
     return out
@@ -488,63 +526,15 @@ def matrix_lines(label: str, rows: Sequence[Sequence[str]], cols: int = 100) -> 
     for i, r in enumerate(rows):
         for k, c in enumerate(r):
             first = f"{head if (i, k) == (0, 0) else pad}[{i + 1},{k + 1}]: "
-            wrapped = _wrap(c, width(first) + 2, cols)
+            wrapped = wrap_terms(c, width(first) + 2, cols)
             out.append(first + wrapped[0])
             out += [" " * (width(first) + 2) + w for w in wrapped[1:]]
     return out
 
 
 # ----------------------------------------------------------------------------- pictures, files
-def _pyplot():
-    from .plot import _mpl
-
-    return _mpl()      # matplotlib (Agg), or an ImportError naming the plot extra
-
-
-def sweep_plot(path, header: Sequence[str], rows: Sequence[Sequence[float]], swept: Sequence[str],
-               outputs: Sequence[str], title: str = "") -> None:
-    """Plot a sweep: with one swept input, every output column against it (positions, velocities,
-    the coordinates); with several, the outputs' positions as a 3D point cloud (the workspace)."""
-    plt = _pyplot()
-    data = np.asarray(rows, dtype=float).reshape(-1, len(header))
-    col = {h: i for i, h in enumerate(header)}
-    if len(swept) == 1:
-        x = data[:, col[swept[0]]]
-        groups = [("position [m]", [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("x", "y", "z")]),
-                  ("velocity [m/s]", [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("vx", "vy", "vz")]),
-                  ("angular velocity [rad/s]",
-                   [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("wx", "wy", "wz")]),
-                  ("coordinates [rad or m]", [h for h in header if "." not in h and h != swept[0]])]
-        groups = [(t, hs) for t, hs in groups if hs]
-        fig, axes = plt.subplots(len(groups), 1, figsize=(7, 2.6 * len(groups)), sharex=True, squeeze=False)
-        for ax, (t, hs) in zip(axes[:, 0], groups):
-            for h in hs:
-                ax.plot(x, data[:, col[h]], label=h)
-            ax.set_ylabel(t)
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7, ncol=3, loc="best")
-        axes[-1, 0].set_xlabel(swept[0])
-        if title:
-            axes[0, 0].set_title(title)
-    else:
-        fig = plt.figure(figsize=(6, 6))
-        ax = fig.add_subplot(projection="3d")
-        c = data[:, col[swept[0]]]
-        for o in outputs:
-            ax.scatter(data[:, col[f"{o}.x"]], data[:, col[f"{o}.y"]], data[:, col[f"{o}.z"]], c=c, s=6,
-                       cmap="viridis", label=o)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
-        ax.set_title(f"{title + ': ' if title else ''}workspace over {', '.join(swept)} (colour: {swept[0]})")
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-
-
 def write_csv(path, header: Sequence[str], rows: Iterable[Sequence]) -> int:
     """Write a CSV file (numbers with full precision, ``nan`` for a missing value); returns the row count."""
-    import csv
-
     n = 0
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)

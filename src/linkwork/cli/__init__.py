@@ -1,0 +1,136 @@
+"""The ``linkwork`` command line: parse, call the library, print.  No mathematics here.
+
+Each subcommand is one :class:`Command` in :data:`COMMANDS`: a name, a one-line
+help, a function that adds its arguments to its subparser, and a function that
+runs it with the parsed arguments and returns the exit status.  Adding a
+subcommand means appending one entry.  The commands live in ``commands_*.py``
+(:mod:`~linkwork.cli.commands_basic`: demo, analyze, mobility;
+:mod:`~linkwork.cli.commands_loops`: solve, modes; :mod:`~linkwork.cli.commands_symbolic`;
+:mod:`~linkwork.cli.commands_pictures`: plot, animate; :mod:`~linkwork.cli.commands_sweep`),
+what they share in :mod:`~linkwork.cli.common` (reading values, options, printing) and
+:mod:`~linkwork.cli.loaded` (a loaded file and the document entries of results).
+Tables, JSON documents and pictures are laid out by :mod:`linkwork.report`; the
+commands are documented in ``docs/cli.md`` and the JSON schema in ``docs/json.md``.
+
+Any error is reported as one line on stderr, ``linkwork: error: …``, with exit
+status 2 (``--debug`` shows the traceback instead); a warning of the library
+(a singularity, a path that stops) is one line ``linkwork: warning: …``.
+
+>>> main(["--version"])
+linkwork 0.1.0
+0
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from ..report import package_version
+from . import commands_basic as basic
+from . import commands_loops as loops
+from . import commands_pictures as pictures
+from . import commands_sweep as sweeps
+from . import commands_symbolic as symbolic
+from .common import EXIT_ERROR, MINUS, PROG, Parser, UsageError, dedupe, one_line, protect_values
+
+__all__ = ["Command", "COMMANDS", "build_parser", "main"]
+
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: ``configure(parser)`` adds its arguments, ``run(args) -> int`` runs it."""
+
+    name: str
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: list[Command] = [
+    Command("demo", "the lecture's examples end to end: the planar 3R (symbolic and numeric), the 3-RPS, a picture",
+            basic.configure_demo, basic.run_demo),
+    Command("analyze", "pose, ω, v, α, a of every body and point of a tree for given q, q̇, q̈",
+            basic.configure_analyze, basic.run_analyze),
+    Command("solve", "closed loops: the passive joints for given actuated ones, then every body's pose and motion",
+            loops.configure_solve, loops.run_solve),
+    Command("modes", "every real assembly mode for given actuated values, numbered",
+            loops.configure_modes, loops.run_modes),
+    Command("mobility", "Grübler–Kutzbach and rank mobility, and what they mean",
+            basic.configure_mobility, basic.run_mobility),
+    Command("symbolic", "closed-form pose, velocity and acceleration of a body, or the loop equations",
+            symbolic.configure_symbolic, symbolic.run_symbolic),
+    Command("plot", "draw the mechanism in 3D (bodies as links, joints marked) to a .png/.svg/.pdf",
+            pictures.configure_plot, pictures.run_plot),
+    Command("animate", "an animation (.gif) along a trajectory of actuated inputs, following one assembly mode",
+            pictures.configure_animate, pictures.run_animate),
+    Command("sweep", "sample inputs over ranges and write the outputs to a CSV (with a progress bar and plots)",
+            sweeps.configure_sweep, sweeps.run_sweep),
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with one subparser per entry of :data:`COMMANDS`."""
+    parser = Parser(prog=PROG, description="Position, velocity and acceleration of multi-body systems.")
+    parser.add_argument("--version", action="version", version=f"{PROG} {package_version()}")
+    parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show a traceback on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    for cmd in COMMANDS:
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help, parents=[common])
+        cmd.configure(p)
+        p.set_defaults(_run=cmd.run)
+    return parser
+
+
+def _err(msg: str) -> int:
+    print(f"{PROG}: error: {msg}", file=sys.stderr)
+    return EXIT_ERROR
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 on success, 2 on any error)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(protect_values(argv))
+    except UsageError as e:
+        return _err(f"{e} (see '{PROG} --help')".replace(MINUS, "-"))
+    except SystemExit as e:            # --help, --version
+        return e.code if isinstance(e.code, int) else 0
+    if getattr(args, "_run", None) is None:
+        return _err(f"no command given; choose one of: {', '.join(c.name for c in COMMANDS)} "
+                    f"(see '{PROG} --help')")
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        args.recorded_warnings = rec           # a JSON document lists the warnings recorded so far
+        try:
+            return _run(args, debug)
+        finally:
+            for m in dedupe(one_line(w.message, warning=True) for w in rec):
+                print(f"{PROG}: warning: {m}", file=sys.stderr)
+
+
+def _run(args, debug: bool) -> int:
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:            # e.g. `linkwork demo | head`: the reader left; not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except Exception as e:
+        if debug or getattr(args, "debug", False):
+            raise
+        return _err(one_line(e))
+
+
+if __name__ == "__main__":   # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""The commands ``plot`` and ``animate``: a picture of one configuration (:func:`linkwork.plot.draw`), an
+animation along a trajectory (:func:`linkwork.plot.animate`; closed loops followed by :func:`linkwork.follow`).
+
+>>> import argparse
+>>> p = argparse.ArgumentParser(); configure_animate(p)
+>>> p.parse_args(["four_bar", "--trajectory", "t.csv", "-o", "a.gif"]).fps is None
+True
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from .. import plot
+from ..errors import InputError
+from ..kinematics import kinematics
+from ..loops import follow, solve
+from .common import check_suffix, print_text, read_csv, values
+from .loaded import actuated_values, guess, load
+
+__all__ = ["configure_plot", "run_plot", "configure_animate", "run_animate"]
+
+
+# ====================================================================== plot
+def configure_plot(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="a .toml or .urdf mechanism file, or a shipped file's name")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--q", nargs="+", metavar="Q", help="all tree coordinates (order or name=value), drawn as given")
+    g.add_argument("--set", nargs="+", metavar="NAME=VALUE", help="actuated values; closed loops are solved first")
+    p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
+    p.add_argument("--mode", type=int, metavar="K", help="draw assembly mode K as numbered by 'linkwork modes'")
+    p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
+    p.add_argument("-o", "--output", required=True, metavar="PICTURE", help="the picture to write: .png, .svg or .pdf")
+    p.add_argument("--frames", action="store_true", help="draw every body's x, y, z axes (red, green, blue)")
+    p.add_argument("--no-labels", action="store_true", help="leave out the body and point names")
+    p.add_argument("--title", help="the picture's title (default: the mechanism's name)")
+
+
+def _tree_only(args) -> None:
+    if args.mode is not None or args.guess:
+        raise InputError("--guess and --mode are for closed loops; this mechanism is a tree")
+
+
+def _configuration(ctx, args):
+    """The kinematics to draw: --q as given, or --set (closed loops solved first)."""
+    if args.q:
+        if args.mode is not None or args.guess:
+            raise InputError("--guess and --mode go with --set (solving the loops), not with --q")
+        qv = values(args.q, ctx.q_names, ctx.kind, "--q", args.deg)
+        return kinematics(ctx.tree, np.array([qv[n] for n in ctx.q_names]))
+    act = actuated_values(ctx, args.set, args.deg)
+    if ctx.closed:
+        return solve(ctx.mech, act, guess(ctx, args, act)).kinematics
+    _tree_only(args)
+    return kinematics(ctx.tree, np.array([act[n] for n in ctx.q_names]))
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    check_suffix(args.output, ("png", "svg", "pdf"), "-o")
+    ctx = load(args.file)
+    kin = _configuration(ctx, args)
+    fig = plot.draw(kin, frames=args.frames, labels=not args.no_labels,
+                    title=args.title if args.title is not None else ctx.name, loops=ctx.lm)
+    plot.save(fig, args.output)
+    what = []
+    if ctx.cut_joints:
+        what.append(f"{len(ctx.cut_joints)} cut joint(s)")
+    if ctx.n_distances:
+        what.append(f"{ctx.n_distances} distance constraint(s) dashed")
+    print_text(f"wrote {args.output}" + (f" ({', '.join(what)})" if what else "") + "\n")
+    return 0
+
+
+# ====================================================================== animate
+def configure_animate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="a .toml or .urdf mechanism file, or a shipped file's name")
+    p.add_argument("--trajectory", required=True, metavar="CSV",
+                   help="CSV with a header of actuated joint names (trees: coordinate names) and optionally t [s]")
+    p.add_argument("-o", "--output", required=True, metavar="GIF", help="the animation to write (.gif)")
+    p.add_argument("--fps", type=float, help="frames per second (default: real time from the t column, else 15)")
+    p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
+    p.add_argument("--mode", type=int, metavar="K", help="follow assembly mode K (numbered at the first row)")
+    p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
+    p.add_argument("--frames", action="store_true", help="draw every body's axes")
+    p.add_argument("--title", help="the animation's title (default: the mechanism's name)")
+
+
+def _trajectory(ctx, args, cols, T: int):
+    """(kinematics along the rows, rows done): closed loops followed from the first row's mode."""
+    names = ctx.input_names()
+    if not ctx.closed:
+        _tree_only(args)
+        return kinematics(ctx.tree, np.stack([np.array(cols[n]) for n in ctx.q_names], -1)), T
+    path = {n: np.array(cols[n]) for n in names}
+    sol = follow(ctx.mech, path, guess(ctx, args, {n: v[0] for n, v in path.items()}))
+    if sol.q_tree.shape[0] < 2:
+        raise InputError(f"the path could be followed for {sol.q_tree.shape[0]} of {T} steps only; "
+                         "nothing to animate")
+    return sol.kinematics, sol.q_tree.shape[0]
+
+
+def _fps(args, t) -> float:
+    fps = args.fps
+    if fps is None:
+        fps = 15.0
+        if t is not None and len(t) >= 2 and t[-1] > t[0]:
+            fps = min(50.0, max(1.0, (len(t) - 1) / (t[-1] - t[0])))
+    if not (fps > 0 and math.isfinite(fps)):
+        raise InputError(f"--fps must be positive, got {fps}")
+    return fps
+
+
+def run_animate(args: argparse.Namespace) -> int:
+    check_suffix(args.output, ("gif",), "-o")
+    ctx = load(args.file)
+    cols, t = read_csv(args.trajectory, ctx.input_names(), ctx.input_kinds, args.deg)
+    T = len(next(iter(cols.values())))
+    if T < 2:
+        raise InputError(f"{args.trajectory}: an animation needs at least 2 rows, got {T}")
+    kin, done = _trajectory(ctx, args, cols, T)
+    fps = _fps(args, t)
+    plot.animate(kin, args.output, fps=int(round(fps)), frames=args.frames,
+                 title=args.title if args.title is not None else ctx.name, loops=ctx.lm)
+    print_text(f"wrote {args.output}: {done} frames at {int(round(fps))} frames/s"
+               + ("" if done == T else f" (the path was followed for {done} of {T} rows)") + "\n")
+    return 0
