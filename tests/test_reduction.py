@@ -331,6 +331,7 @@ def test_symbolic_planar_3r():
         _close(_numeric(getattr(fk, ff), subs), _body(num, bf, b), f"symbolic tool {ff} vs numeric")
 
 
+@pytest.mark.slow
 def test_symbolic_chain_with_post_placements_and_frames():
     """Symbolic lengths and angles in fixed placements, a chain of fixed bodies with post placements, a
     moving child of a fixed body and a frame on a fixed body: substituted, both models agree."""

@@ -178,6 +178,7 @@ def test_tool_in_its_own_frame(kin3r):
     assert_proven_equal(kin.a_WB_B[T], derived(4, 2, 4))
 
 
+@pytest.mark.slow
 def test_tool_in_the_ground_frame(kin3r):
     m, _, kin = kin3r
     T = m.body_index("tool")
@@ -348,7 +349,8 @@ def test_the_trees_cover_every_joint_kind():
     assert all(m.n_bodies - 1 <= 5 for m in models)
 
 
-@pytest.mark.parametrize("kw", TREES, ids=lambda kw: f"n{kw['n']}-seed{kw['seed']}")
+@pytest.mark.parametrize("kw", [pytest.param(kw, marks=pytest.mark.slow) if kw["n"] > 3 else kw for kw in TREES],
+                         ids=lambda kw: f"n{kw['n']}-seed{kw['seed']}")
 def test_symbolic_equals_numeric_on_random_trees(kw):
     m = random_tree(**kw)
     q, qd, qdd = S.joint_symbols(m)

@@ -61,16 +61,18 @@ def transport(R_BP, p_PB_P, w, v, alpha, a):
     return out_w, out_v, out_alpha, out_a
 
 
-def _in(R, x):
-    return None if x is None else matvec(R, x)
+_LEVELS = ("w", "v", "alpha", "a")
 
 
 @dataclass(frozen=True, eq=False)
 class FrameMotion:
-    """Pose and motion of a frame F, batched over ``...``: vectors (..., 3) in W, R_WF (..., 3, 3).
+    """Pose and motion of a frame F, batched over ``...``: R_WF (..., 3, 3), vectors (..., 3).
 
-    Velocity fields are ``None`` when no rates were given, accelerations when no
-    accelerations.  See the module docstring for the formulas and aliases.
+    Vectors are held both expressed in W (``w_WF_W`` …) and in F (``w_WF_F`` …).  A producer gives
+    the set it computes natively (the recursion: in F; a platform from points: in W) and the other
+    is derived once, x_W = R_WF x_F (so a symbolic result is never rotated there and back).
+    Velocity fields are ``None`` when no rates were given, accelerations when no accelerations.
+    See the module docstring for the formulas and aliases.
     """
 
     R_WF: np.ndarray
@@ -82,27 +84,23 @@ class FrameMotion:
     name: str = ""
     expressed_in: str = "world"
     R_WE: np.ndarray | None = None
+    w_WF_F: np.ndarray | None = None
+    v_WF_F: np.ndarray | None = None
+    alpha_WF_F: np.ndarray | None = None
+    a_WF_F: np.ndarray | None = None
 
-    # ---------------------------------------------------------------- in F
-    @property
-    def w_WF_F(self):
-        """Angular velocity expressed in F (the lecture's ⁱωᵢ for a body)."""
-        return _in(transpose(self.R_WF), self.w_WF_W)
+    def __post_init__(self):
+        for x in _LEVELS:
+            in_W, in_F = getattr(self, f"{x}_WF_W"), getattr(self, f"{x}_WF_F")
+            if in_W is None and in_F is not None:
+                object.__setattr__(self, f"{x}_WF_W", matvec(self.R_WF, in_F))
+            elif in_F is None and in_W is not None:
+                object.__setattr__(self, f"{x}_WF_F", matvec(transpose(self.R_WF), in_W))
 
-    @property
-    def v_WF_F(self):
-        """Velocity of F's origin expressed in F."""
-        return _in(transpose(self.R_WF), self.v_WF_W)
-
-    @property
-    def alpha_WF_F(self):
-        """Angular acceleration expressed in F."""
-        return _in(transpose(self.R_WF), self.alpha_WF_W)
-
-    @property
-    def a_WF_F(self):
-        """Classical acceleration of F's origin expressed in F."""
-        return _in(transpose(self.R_WF), self.a_WF_W)
+    @classmethod
+    def in_frame(cls, R_WF, p_WF, w_WF_F=None, v_WF_F=None, alpha_WF_F=None, a_WF_F=None, **kw) -> "FrameMotion":
+        """A FrameMotion from vectors expressed in F itself (the W set is derived)."""
+        return cls(R_WF, p_WF, w_WF_F=w_WF_F, v_WF_F=v_WF_F, alpha_WF_F=alpha_WF_F, a_WF_F=a_WF_F, **kw)
 
     # ------------------------------------------------------------- aliases
     def _expressed(self, x):
@@ -162,10 +160,5 @@ def fixed_frame_motion(R_WB, p_WB, R_BF, p_BF, w_WB_B=None, v_WB_B=None, alpha_W
     """
     R_WF = R_WB @ R_BF
     p_WF = p_WB + matvec(R_WB, p_BF)
-    w = v = al = a = None
-    if w_WB_B is not None:
-        w, wxp = w_WB_B, cross(w_WB_B, p_BF)
-        v = v_WB_B + wxp
-        if alpha_WB_B is not None:
-            al, a = alpha_WB_B, a_WB_B + cross(alpha_WB_B, p_BF) + cross(w, wxp)
-    return FrameMotion(R_WF, p_WF, _in(R_WB, w), _in(R_WB, v), _in(R_WB, al), _in(R_WB, a), name=name)
+    w, v, al, a = transport(transpose(R_BF), p_BF, w_WB_B, v_WB_B, alpha_WB_B, a_WB_B)   # in F
+    return FrameMotion.in_frame(R_WF, p_WF, w, v, al, a, name=name)

@@ -78,8 +78,7 @@ def point_kinematics(kin: Kinematics, body, r, v_rel=None, a_rel=None, expressed
         raise InputError("v_rel/a_rel need a kinematics result computed with qd (and qdd)")
     world = expressed_in in ("world", "W", "ground", None)
     R_WE = None if world else kin.R_WB[..., kin.index(expressed_in), :, :]
-    w, v, al, a = (None if x is None else matvec(R, x) for x in (w, v, al, a))
-    return FrameMotion(R, p, w, v, al, a, name=kin.model.names[b], expressed_in="world" if world else expressed_in,
+    return FrameMotion.in_frame(R, p, w, v, al, a, name=kin.model.names[b], expressed_in="world" if world else expressed_in,
                        R_WE=R_WE)
 
 
