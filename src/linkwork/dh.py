@@ -20,7 +20,8 @@ need it (the lecture's form: the joint axis is the body's own z).
 
 >>> import numpy as np, sympy as sp
 >>> m = from_dh([{"a": 1, "alpha": 0, "d": 0}, {"a": 1, "alpha": 0, "d": 0}])   # planar 2R
->>> kin = kinematics(m, [0.0, np.pi / 2])
+>>> import linkwork as lw
+>>> kin = lw.kinematics(m, [0.0, np.pi / 2])
 >>> np.round(kin.p_WB[-1], 12) + 0.0
 array([1., 1., 0.])
 """
@@ -33,8 +34,7 @@ import numpy as np
 
 from . import backend as bk
 from .errors import ModelError
-from .kinematics import kinematics  # noqa: F401  (used by the doctest)
-from .model import Model, ModelBuilder, _arr
+from .model import Model, ModelBuilder, constant
 from .se3 import split
 from .so3 import matvec, rot_x, rot_z
 
@@ -45,7 +45,7 @@ _KEYS = {"a", "alpha", "d", "offset", "theta", "type", "name", "qlim"}
 
 def _num(row: Mapping, key: str, i: int):
     val = row.get(key, 0)
-    arr = _arr(val, f"DH row {i + 1}: {key!r}")        # numbers or SymPy, real
+    arr = constant(val, f"DH row {i + 1}: {key!r}")        # numbers or SymPy, real
     if arr.shape != ():
         raise ModelError(f"DH row {i + 1}: {key!r} must be a single number or symbol, got {val!r}")
     if arr.dtype != object and not np.isfinite(arr):

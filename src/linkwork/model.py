@@ -40,7 +40,7 @@ from .errors import InputError, ModelError
 from .joints import COMPOSITE, JOINTS, PRIMITIVE, joint_type, rodrigues_constants
 from .so3 import rpy_to_R
 
-__all__ = ["Model", "Frame", "ModelBuilder", "JOINT_TYPES", "COMPOSITE_JOINTS"]
+__all__ = ["Model", "Frame", "ModelBuilder", "JOINT_TYPES", "COMPOSITE_JOINTS", "frozen", "stack_rows", "constant"]
 
 #: the joint types of a Model's bodies (documented alias of :data:`linkwork.joints.PRIMITIVE`)
 JOINT_TYPES = PRIMITIVE
@@ -58,7 +58,8 @@ class Frame:
     p_BF: np.ndarray
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only copy of an array (model constants never change after building)."""
     a = np.array(a, dtype=a.dtype, copy=True)
     a.setflags(write=False)
     return a
@@ -143,7 +144,7 @@ class Model:
                 raise ModelError(f"{nm} has shape {arr.shape}, expected {shape}")
         object.__setattr__(self, "frames", MappingProxyType(dict(self.frames)))
         for nm, arr in zip(("axis_P", "rod_A", "rod_B", "rod_K"), rodrigues_constants(self.R_PJ, self.axis)):
-            object.__setattr__(self, nm, _frozen(arr))
+            object.__setattr__(self, nm, frozen(arr))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -211,13 +212,14 @@ class Model:
         return f"Model(nq={self.nq}, bodies={self.n_bodies}: {joints})"
 
 
-def _stack(rows) -> np.ndarray:
+def stack_rows(rows) -> np.ndarray:
     """Per-body rows frozen into one read-only array: object (SymPy) if any row is symbolic, else float."""
     sym = any(bk.is_symbolic(r) for r in rows)
-    return _frozen(np.stack([bk.asarray(r, symbolic=True) if sym else np.asarray(r, float) for r in rows]))
+    return frozen(np.stack([bk.asarray(r, symbolic=True) if sym else np.asarray(r, float) for r in rows]))
 
 
-def _arr(x, where: str) -> np.ndarray:
+def constant(x, where: str) -> np.ndarray:
+    """A model constant as an array: real numbers or SymPy expressions; ModelError naming ``where``."""
     try:
         a = bk.asarray(x)
     except InputError as e:
@@ -240,7 +242,7 @@ def _limits(limits, where: str):
 
 
 def _unit_axis(axis, where: str) -> np.ndarray:
-    a = _arr(axis, where)
+    a = constant(axis, where)
     if a.shape != (3,):
         raise ModelError(f"{where}: axis must be 3 numbers, got shape {a.shape}")
     if a.dtype == object:
@@ -257,8 +259,8 @@ def _rotation(R, rpy, where: str) -> np.ndarray:
     if R is not None and rpy is not None:
         raise ModelError(f"{where}: give either R or rpy, not both")
     if R is None:
-        R = rpy_to_R(_arr(rpy if rpy is not None else (0, 0, 0), where))
-    R = _arr(R, where)
+        R = rpy_to_R(constant(rpy if rpy is not None else (0, 0, 0), where))
+    R = constant(R, where)
     if R.shape != (3, 3):
         raise ModelError(f"{where}: rotation must be 3×3, got shape {R.shape}")
     if R.dtype != object:
@@ -270,7 +272,7 @@ def _rotation(R, rpy, where: str) -> np.ndarray:
 
 
 def _vector(p, where: str) -> np.ndarray:
-    p = _arr(p, where)
+    p = constant(p, where)
     if p.shape != (3,):
         raise ModelError(f"{where}: position must be 3 numbers, got shape {p.shape}")
     if p.dtype != object and not np.all(np.isfinite(p)):
@@ -435,13 +437,13 @@ class ModelBuilder:
             parent=tuple(self._parent),
             joint_type=tuple(self._type),
             q_index=tuple(self._qidx),
-            axis=_stack(self._axis),
-            R_PJ=_stack(self._R_PJ),
-            p_PJ=_stack(self._p_PJ),
-            R_MB=_stack(self._R_MB),
-            p_MB=_stack(self._p_MB),
+            axis=stack_rows(self._axis),
+            R_PJ=stack_rows(self._R_PJ),
+            p_PJ=stack_rows(self._p_PJ),
+            R_MB=stack_rows(self._R_MB),
+            p_MB=stack_rows(self._p_MB),
             has_post=tuple(self._post),
             q_names=tuple(self._q_names),
-            q_limits=_frozen(lim),
+            q_limits=frozen(lim),
             frames=dict(self._frames),
         )

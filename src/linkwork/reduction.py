@@ -47,7 +47,7 @@ import numpy as np
 
 from . import backend as bk
 from .errors import ModelError
-from .model import Frame, Model, _frozen, _stack
+from .model import Frame, Model, frozen, stack_rows
 from .so3 import matvec
 
 __all__ = ["merge_fixed"]
@@ -125,14 +125,14 @@ def merge_fixed(model: Model, keep=()) -> Model:
         A, R_AB, p_AB = anchor[body]
         if R_AB is not None:
             R_BF, p_BF = _compose(R_AB, p_AB, R_BF, p_BF)
-        R_BF, p_BF = (_frozen(bk.asarray(x)) for x in (R_BF, p_BF))
+        R_BF, p_BF = (frozen(bk.asarray(x)) for x in (R_BF, p_BF))
         return Frame(name, new_index[A], R_BF, p_BF)
 
     frames = {name: on_anchor(name, f.body, f.R_BF, f.p_BF) for name, f in model.frames.items()}
     for i in removed:
         A, R_Ai, p_Ai = anchor[i]
-        frames[model.names[i]] = Frame(model.names[i], new_index[A], _frozen(bk.asarray(R_Ai)),
-                                       _frozen(bk.asarray(p_Ai)))
+        frames[model.names[i]] = Frame(model.names[i], new_index[A], frozen(bk.asarray(R_Ai)),
+                                       frozen(bk.asarray(p_Ai)))
 
     s = survivors
     return Model(
@@ -140,13 +140,13 @@ def merge_fixed(model: Model, keep=()) -> Model:
         parent=tuple(-1 if i == 0 else new_index[anchor[model.parent[i]][0]] for i in s),
         joint_type=tuple(model.joint_type[i] for i in s),
         q_index=tuple(model.q_index[i] for i in s),
-        axis=_frozen(model.axis[s]),
-        R_PJ=_stack(R_PJ),
-        p_PJ=_stack(p_PJ),
-        R_MB=_frozen(model.R_MB[s]),
-        p_MB=_frozen(model.p_MB[s]),
+        axis=frozen(model.axis[s]),
+        R_PJ=stack_rows(R_PJ),
+        p_PJ=stack_rows(p_PJ),
+        R_MB=frozen(model.R_MB[s]),
+        p_MB=frozen(model.p_MB[s]),
         has_post=tuple(model.has_post[i] for i in s),
         q_names=tuple(model.q_names),
-        q_limits=_frozen(model.q_limits),
+        q_limits=frozen(model.q_limits),
         frames=frames,
     )
