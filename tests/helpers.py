@@ -13,6 +13,7 @@ catches any wrong term (those are O(1)).
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import re
 from pathlib import Path
@@ -105,3 +106,40 @@ def console_matches(want: list, got: list) -> bool:
     if want[0] == "...":
         return any(console_matches(want[1:], got[k:]) for k in range(len(got) + 1))
     return bool(got) and same_line(want[0], got[0]) and console_matches(want[1:], got[1:])
+
+
+# ----------------------------------------------------------------------------- the test kernel cache
+#: Generated kernels (linkwork's "generated" engine) and Numba's compilations of them are kept between
+#: test runs in ``<checkout>/.pytest-kernels/`` (ignored by git; tests/conftest.py points
+#: LINKWORK_CACHE_DIR there for the session only, never at the user's ~/.cache).
+KERNEL_CACHE = ".pytest-kernels"
+
+#: Generated kernel text may import helpers from linkwork (``from linkwork.engines.sincos import ...``),
+#: and Numba's cache does not notice when such a callee in another file changes.  The generators write
+#: that line as a string literal: every linkwork module named so is found, and the cache lives in a
+#: subfolder named by the hash of their sources, so editing one of them starts a fresh cache while
+#: every other edit keeps it.
+GENERATED_IMPORT = re.compile(r"""["'](?:from|import)[ \t]+(linkwork(?:\.\w+)*)""")
+
+
+def generated_code_imports(root: Path) -> list[Path]:
+    """The source files of the linkwork modules that generated kernel text imports (``root`` the checkout)."""
+    src = root / "src"
+    names = set()
+    for f in (src / "linkwork").rglob("*.py"):
+        names.update(GENERATED_IMPORT.findall(f.read_text(encoding="utf-8", errors="replace")))
+    files = set()
+    for name in names:
+        base = src.joinpath(*name.split("."))
+        files.update(f for f in (base.with_suffix(".py"), base / "__init__.py") if f.is_file())
+    return sorted(files)
+
+
+def kernel_cache_dir(root: Path) -> Path:
+    """``<root>/.pytest-kernels/<hash of the modules generated kernels import>``, created if missing."""
+    h = hashlib.sha256()
+    for f in generated_code_imports(root):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    d = root / KERNEL_CACHE / h.hexdigest()[:16]
+    d.mkdir(parents=True, exist_ok=True)
+    return d

@@ -107,6 +107,7 @@ def symbolic_puma():
 
 
 # ----------------------------------------------------------------------------- equality with the reference
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("i", range(len(RANDOM_CASES)))
 def test_random_trees_match_reference(i, backend):
@@ -120,7 +121,7 @@ def test_random_trees_match_reference(i, backend):
     assert_matches(d, f(q, qd, qdd), reference(m, q, qd, qdd, body, point, frame))
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
 def test_puma560_tip_matches_reference(backend):
     if backend == "numba":
         pytest.importorskip("numba")
@@ -134,7 +135,7 @@ def test_puma560_tip_matches_reference(backend):
     assert p.shape == v.shape == a.shape == (3,)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
 def test_planar_3r_numeric_lengths(backend):
     if backend == "numba":
         pytest.importorskip("numba")
@@ -145,7 +146,7 @@ def test_planar_3r_numeric_lengths(backend):
     assert_matches(d, d.to_function(backend)(q, qd, qdd), reference(m, q, qd, qdd))
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
 def test_symbolic_lengths_become_arguments(backend):
     if backend == "numba":
         pytest.importorskip("numba")
@@ -211,6 +212,7 @@ def test_numpy_function_keeps_complex_input_complex_step_gives_the_velocity():
     np.testing.assert_allclose(pc.imag / h, v, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_simplify_names_angle_sums_and_stays_equal():
     m = lw.mechanisms.planar_3r()
     d = derive(m, ("p", "v", "a"), simplify=True)
@@ -224,6 +226,7 @@ def test_simplify_names_angle_sums_and_stays_equal():
     assert_matches(d, d.to_function()(q, qd, qdd, *L), reference(mn, q, qd, qdd))
 
 
+@pytest.mark.slow
 def test_numba_parallel_kernel():
     pytest.importorskip("numba")
     m = lw.mechanisms.planar_3r(1.0, 0.5, 0.25)
@@ -256,6 +259,7 @@ def test_program_is_straight_line_and_only_sin_cos():
     assert [str(s) for s, _ in d.program[:2]] == ["s1", "c1"]
 
 
+@pytest.mark.slow
 def test_snap_removes_rounding_litter():
     m = lw.mechanisms.puma560()
     snapped, plain = derived_puma(), derive(m, ("p", "v", "a"), snap=0)
@@ -339,6 +343,7 @@ def test_numpy_source_is_standalone(tmp_path):
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
 
 
+@pytest.mark.slow
 def test_c_source_compiles_and_matches(tmp_path):
     gcc = shutil.which("gcc")
     if gcc is None:

@@ -45,8 +45,9 @@ def assert_same(kin, ref, fields=FIELDS):
 
 TREES = [
     dict(n=1, seed=0),
-    dict(n=7, seed=1, prismatic_fraction=0.3, fixed_fraction=0.2, post_fraction=0.4),   # branching, all joint kinds
-    dict(n=6, seed=5, prismatic_fraction=0.0, fixed_fraction=0.5, branching=0.0),
+    pytest.param(dict(n=7, seed=1, prismatic_fraction=0.3, fixed_fraction=0.2, post_fraction=0.4),
+                 marks=pytest.mark.slow),                                                 # branching, all joint kinds
+    pytest.param(dict(n=6, seed=5, prismatic_fraction=0.0, fixed_fraction=0.5, branching=0.0), marks=pytest.mark.slow),
 ]
 
 
@@ -62,6 +63,7 @@ def test_random_trees_all_levels(spec):
     assert st["assignments"] > 0 and st["operations"] > 0 and "def kernel(" in st["source"]
 
 
+@pytest.mark.slow
 def test_finite_differences_of_the_kernels_own_results():
     """v = d/dt p and a = d/dt v of the compiled results themselves (world frame), and ω from Ṙ Rᵀ."""
     m = random_tree(6, seed=11, prismatic_fraction=0.4, post_fraction=0.5)
@@ -78,6 +80,7 @@ def test_finite_differences_of_the_kernels_own_results():
         assert np.abs(fd - got).max() <= TOL_FD * max(1.0, np.abs(got).max())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["puma560", "ur5", "panda"])
 def test_ready_robots(name):
     m = getattr(lw.mechanisms, name)()
@@ -85,6 +88,7 @@ def test_ready_robots(name):
     assert_same(compile_kinematics(m)(q, qd, qdd), lw.kinematics(m, q, qd, qdd))
 
 
+@pytest.mark.slow
 def test_ur5_urdf_equals_reference_and_fast_kernel():
     m = lw.load_urdf(erd_robots_dir() / "ur_description/urdf/ur5_robot.urdf")
     q, qd, qdd = random_state(m, (200,), seed=8)
@@ -93,6 +97,7 @@ def test_ur5_urdf_equals_reference_and_fast_kernel():
     assert_same(kin, lw.fast_kinematics(m, q, qd, qdd))
 
 
+@pytest.mark.slow
 def test_batch_shapes_broadcast_and_empty_batches():
     m = lw.mechanisms.planar_3r(1.0, 0.6, 0.3)
     ck = compile_kinematics(m)
@@ -105,6 +110,7 @@ def test_batch_shapes_broadcast_and_empty_batches():
                 lw.kinematics(m, [0.1, 0.2, 0.3], [1.0, 0.5, -1.0]))
 
 
+@pytest.mark.slow
 def test_threads_and_chunks_do_not_change_results_bitwise():
     m = lw.mechanisms.ur5()
     ck = compile_kinematics(m)
@@ -119,6 +125,7 @@ def test_threads_and_chunks_do_not_change_results_bitwise():
     assert np.array_equal(ck(Q, qd, qdd, threads=2, chunk=333).a_WB_B, base.a_WB_B)
 
 
+@pytest.mark.slow
 def test_out_and_into_reuse_the_arrays():
     m = lw.mechanisms.puma560()
     ck = compile_kinematics(m)
@@ -156,6 +163,7 @@ def test_out_and_into_reuse_the_arrays():
     assert_same(ck.into(pose, q2[:4]), lw.kinematics(m, q2[:4]))
 
 
+@pytest.mark.slow
 def test_bad_input_is_named():
     m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
     ck = compile_kinematics(m)
@@ -189,6 +197,7 @@ def test_bad_input_is_named():
         compile_kinematics("ur5")
 
 
+@pytest.mark.slow
 def test_generated_source_holds_no_user_text_and_is_cached_on_disk(tmp_path, monkeypatch):
     b = lw.ModelBuilder()
     evil = '"""; import os; os.system("false") #'
@@ -207,6 +216,7 @@ def test_generated_source_holds_no_user_text_and_is_cached_on_disk(tmp_path, mon
     assert_same(ck(q, [2.0]), lw.kinematics(m, q, [2.0]))
 
 
+@pytest.mark.slow
 def test_no_writable_cache_directory_still_works(tmp_path, monkeypatch):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a directory")
@@ -218,6 +228,7 @@ def test_no_writable_cache_directory_still_works(tmp_path, monkeypatch):
     assert_same(ck(q, qd, qdd), lw.kinematics(m, q, qd, qdd))
 
 
+@pytest.mark.slow
 def test_huge_angles_use_libm_and_blocks_of_sines_do_not_matter():
     """|q| ≥ 1e8 goes to libm (as the reference's np.sin); 300 configurations span three sin/cos blocks."""
     m = lw.mechanisms.planar_3r(1.0, 0.5, 0.25)

@@ -25,7 +25,7 @@ from linkwork.errors import InputError, ModelError
 from linkwork.testing import random_state, random_tree
 
 pytest.importorskip("numba")
-from linkwork import fast  # noqa: E402
+from linkwork.engines.sincos import sincos_array  # noqa: E402
 from linkwork.fast import fast_jacobian, fast_kinematics  # noqa: E402
 
 TOL = 1e-12
@@ -206,7 +206,7 @@ def test_sincos_within_an_ulp_of_libm():
         np.arange(-40, 41) * (np.pi / 4), np.arange(-40, 41) * (np.pi / 2) + 1e-9,
         [0.0, -0.0, 1e-300, 5e-324, 1e-8, np.pi, 1e9, -3e12, 1e300],
     ])
-    s, c = fast._sincos_array(x)
+    s, c = sincos_array(x)
     assert np.abs(s - np.sin(x)).max() <= 2.3e-16
     assert np.abs(c - np.cos(x)).max() <= 2.3e-16
 
@@ -336,6 +336,7 @@ def test_symbolic_is_refused_with_a_pointer_to_the_reference():
 
 
 # ------------------------------------------------------------------ numba stays optional
+@pytest.mark.slow
 def test_import_linkwork_without_numba_and_a_clear_error():
     code = (
         "import sys; sys.modules['numba'] = None\n"

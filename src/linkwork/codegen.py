@@ -22,13 +22,8 @@ Why this is compact by construction
        ``simplify=True``, sums of angles too: ``s_12 = sin(θ₁ + θ₂)``, the
        slides' notation), so the program starts with the trigonometry;
     2. ``sympy.cse(…, optimizations=None, order="none")`` over *all* requested
-       outputs together (the velocity and acceleration share ω, v, R).  SymPy's
-       ``optimizations="basic"`` was measured slower (2 s instead of 0.07 s at
-       6 links) and gave *more* operations, so it is not used.
-
-    Measured on 2 cores (benchmarks/bench_symbolic.py, docs/symbolic.md): the
-    PUMA 560 tip p, v, a derive and reduce in ~0.5 s, from 5,737 written-out
-    operations to a program of 306 (29,782 → 616 without ``snap``).
+       outputs together (the velocity and acceleration share ω, v, R)
+       (:mod:`linkwork.engines.programs`; sizes and timings in docs/symbolic.md).
 
     Float constants within ``snap`` (default 1e-14) of zero in the model (the
     ``cos(π/2) = 6.1e-17`` of a DH twist) are set to 0 before deriving, so they
@@ -69,7 +64,6 @@ True
 from __future__ import annotations
 
 import dataclasses
-import keyword
 import linecache
 import math
 import re
@@ -80,17 +74,16 @@ from typing import NamedTuple, Sequence
 import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
-from sympy.printing.c import C99CodePrinter
-from sympy.printing.numpy import NumPyPrinter
-from sympy.printing.pycode import PythonCodePrinter
 
 from . import backend as bk
+from .engines.programs import snapped_model, straight_line, subtrees
 from .errors import InputError, ModelError
 from .jacobians import jacobian
 from .kinematics import kinematics
 from .model import Frame, Model
 from .points import frame_kinematics, point_kinematics
-from .symbolic import _short_name, joint_symbols
+from .printers import RESERVED, CCode, MathCode, NumpyCode, fresh
+from .symbolic import joint_symbols
 from .symbolic import latex as _latex
 from .symbolic import simplify as _simplify
 
@@ -107,14 +100,6 @@ OUTPUTS = {
     "a": ((3,), 2, "classical acceleration of Q (d²p_WQ/dt²)"),
 }
 _TARGET = "__codegen_target__"
-_RESERVED = set(keyword.kwlist) | {
-    # names the generated Python and C code use itself, and C keywords / math functions
-    "q", "qd", "qdd", "param", "out", "n", "i", "batch", "dtype", "numpy", "math", "numba", "Error",
-    "range", "float", "int", "len", "tuple", "auto", "break", "case", "char", "const", "continue",
-    "default", "do", "double", "enum", "extern", "goto", "long", "register", "restrict", "short",
-    "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void", "volatile",
-    "inline", "sin", "cos", "tan", "sqrt", "pow", "exp", "log", "fabs", "atan2", "abs", "M_PI", "main",
-}
 _ALLOWED_FUNCS = (sympy.sin, sympy.cos)
 
 
@@ -133,44 +118,6 @@ class OpCount(NamedTuple):
 # ------------------------------------------------------------------------ helpers
 def _natural_key(name: str):
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
-
-
-def _fresh(name: str, taken: set) -> str:
-    out = name
-    k = 1
-    while out in taken:
-        out = f"{name}_{k}"
-        k += 1
-    taken.add(out)
-    return out
-
-
-def _snap_scalar(x, tol):
-    if isinstance(x, sympy.Basic):
-        rep = {f: sympy.S.Zero for f in x.atoms(sympy.Float) if abs(float(f)) < tol}
-        return x.xreplace(rep) if rep else x
-    return 0.0 if abs(x) < tol else x
-
-
-def _snap_array(a: np.ndarray, tol: float) -> np.ndarray:
-    if tol <= 0:
-        return a
-    if a.dtype != object:
-        return np.where(np.abs(a) < tol, 0.0, a)
-    out = np.empty(a.shape, dtype=object)
-    for idx, e in np.ndenumerate(a):
-        out[idx] = _snap_scalar(e, tol)
-    return out
-
-
-def _snapped(model: Model, tol: float) -> Model:
-    """The model with float constants |x| < tol set to 0 (rounding litter such as cos(π/2))."""
-    if tol <= 0:
-        return model
-    kw = {n: _snap_array(getattr(model, n), tol) for n in ("axis", "R_PJ", "p_PJ", "R_MB", "p_MB")}
-    frames = {k: Frame(f.name, f.body, _snap_array(np.asarray(f.R_BF), tol), _snap_array(np.asarray(f.p_BF), tol))
-              for k, f in model.frames.items()}
-    return dataclasses.replace(model, frames=frames, **kw)
 
 
 def _check_outputs(outputs) -> tuple:
@@ -249,76 +196,6 @@ def _raw_outputs(model: Model, outs, frame_name: str, b: int, frame: str, q, qd,
     return {k: np.asarray(v, dtype=object) for k, v in raw.items()}
 
 
-def _trig_atoms(exprs) -> set:
-    """The sin/cos subexpressions of ``exprs``, visiting each distinct subtree once.
-
-    (``Basic.atoms`` and ``xreplace`` walk the written-out tree, in which the
-    recursion's shared subtrees repeat: ~100× more nodes for a 6-body tree.)
-    """
-    return {e for e in _subtrees(exprs) if isinstance(e, (sympy.sin, sympy.cos))}
-
-
-def _subtrees(exprs) -> set:
-    """Every distinct subexpression of ``exprs`` (each visited once)."""
-    seen, stack = set(), list(exprs)
-    while stack:
-        e = stack.pop()
-        if e not in seen:
-            seen.add(e)
-            stack.extend(e.args)
-    return seen
-
-
-def _replace(e, rep: dict, memo: dict):
-    """``e.xreplace(rep)``, rebuilding each distinct subtree once (memo: subtree -> result)."""
-    if e in rep:
-        return rep[e]
-    out = memo.get(e)
-    if out is None:
-        if e.args:
-            args = [_replace(a, rep, memo) for a in e.args]
-            out = e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
-        else:
-            out = e
-        memo[e] = out
-    return out
-
-
-def _trig_names(exprs, q, taken: set) -> dict:
-    """{sin(θᵢ + …): s_i…, cos(…): c_i…} for the sines/cosines of (sums of) joint angles."""
-    pos = {s: i + 1 for i, s in enumerate(q)}
-    atoms = _trig_atoms(exprs)
-    found = []
-    for f in atoms:
-        terms = f.args[0].as_coefficients_dict()
-        if terms and all(k in pos and v == 1 for k, v in terms.items()):
-            idx = sorted(pos[k] for k in terms)
-            found.append((len(idx), idx, 0 if isinstance(f, sympy.sin) else 1, f))
-    rep = {}
-    for _, idx, kind, f in sorted(found, key=lambda t: t[:3]):
-        rep[f] = sympy.Symbol(_fresh(_short_name("sc"[kind], idx), taken), real=True)
-    return rep
-
-
-def _straight_line(flat, q, taken: set):
-    """(program, reduced): sines/cosines of the joint angles named first, then ``sympy.cse`` of everything.
-
-    ``program`` is a list of ``(symbol, expression)`` assignments, ``reduced`` the
-    expressions ``flat`` in the program's symbols (same order).  ``taken``: names in use."""
-    trig = _trig_names(flat, q, taken)
-    memo = {}
-    flat = [_replace(e, trig, memo) for e in flat]
-    repl, reduced = sympy.cse(flat, symbols=sympy.numbered_symbols(_prefix(taken)), optimizations=None, order="none")
-    return [(s, f) for f, s in trig.items()] + list(repl), reduced
-
-
-def _prefix(taken: set) -> str:
-    for p in ("t", "u", "x", "tmp"):
-        if not any(re.fullmatch(re.escape(p) + r"\d+", n) for n in taken):
-            return p
-    return "_t"
-
-
 def _check_atoms(e, allowed_syms):
     for f in e.atoms(sympy.Function):
         if not isinstance(f, _ALLOWED_FUNCS):
@@ -329,32 +206,24 @@ def _check_atoms(e, allowed_syms):
             raise ModelError(f"unexpected symbol {s} in the derivation")
 
 
-# --------------------------------------------------------------------- printers
-class _NumpyCode(NumPyPrinter):
-    def __init__(self):
-        super().__init__({"fully_qualified_modules": True, "allow_unknown_functions": False})
-
-    def _print_Float(self, e):
-        return repr(float(e))
-
-    def _print_Pow(self, expr, rational=False):          # 1/x rather than x**(-1.0): inputs are float
-        return self._hprint_Pow(expr, rational=rational, sqrt="numpy.sqrt")
-
-
-class _MathCode(PythonCodePrinter):
-    def __init__(self):
-        super().__init__({"fully_qualified_modules": True, "allow_unknown_functions": False})
-
-    def _print_Float(self, e):
-        return repr(float(e))
-
-
-class _CCode(C99CodePrinter):
-    def _print_Float(self, e):
-        return repr(float(e))
-
-    def _print_Pi(self, e):
-        return repr(math.pi)
+#: the input checks every generated Python module starts with
+_PRELUDE = ["", "Error = ValueError  # linkwork's Derivation.to_function rebinds this to linkwork.InputError",
+            "", "", "def _lw_input(x, label, nq):",
+            "    x = numpy.asarray(x)",
+            "    if x.dtype.kind in 'biu':", "        x = x.astype(float)",
+            "    if x.dtype.kind not in 'fc':",
+            "        raise Error(f'{label} must hold numbers, got dtype {x.dtype}')",
+            "    if x.ndim == 0 or x.shape[-1] != nq:",
+            "        raise Error(f'{label} must have shape (..., {nq}), got shape {x.shape}')",
+            "    return x", "", "", "def _lw_param(x, label):",
+            "    x = numpy.asarray(x)",
+            "    if x.dtype.kind in 'biu':", "        x = x.astype(float)",
+            "    if x.dtype.kind not in 'fc':",
+            "        raise Error(f'parameter {label} must be a number or an array of numbers, got dtype {x.dtype}')",
+            "    return x", "", "", "def _lw_broadcast(*shapes):",
+            "    try:", "        return numpy.broadcast_shapes(*shapes)",
+            "    except ValueError:",
+            "        raise Error(f'the batch shapes {list(shapes)} of the arguments do not broadcast') from None"]
 
 
 # ------------------------------------------------------------------ Derivation
@@ -439,13 +308,13 @@ class Derivation:
     # ------------------------------------------------------------- code names
     def _code_names(self, fname: str | None = None) -> dict:
         """Symbol -> identifier used in generated code (ASCII, not a keyword or reserved name)."""
-        taken = set(_RESERVED) | ({fname} if fname else set())
+        taken = set(RESERVED) | ({fname} if fname else set())
         names = {}
 
         def assign(sym, fallback):
             n = sym.name
             ok = n.isascii() and n.isidentifier() and not n.startswith("_")
-            names[sym] = _fresh(n if ok else fallback, taken)
+            names[sym] = fresh(n if ok else fallback, taken)
 
         for k, s in enumerate(self.params):
             assign(s, f"param{k}")
@@ -457,7 +326,7 @@ class Derivation:
         return names
 
     def _check_name(self, name: str):
-        if not (isinstance(name, str) and name.isascii() and name.isidentifier()) or name in _RESERVED \
+        if not (isinstance(name, str) and name.isascii() and name.isidentifier()) or name in RESERVED \
                 or name.startswith("_"):
             raise InputError(f"function name must be an ASCII identifier that is not a keyword or a reserved "
                              f"name and does not start with '_', got {name!r}")
@@ -523,28 +392,12 @@ class Derivation:
         L = [f'"""{self._doc()}"""', "", "import numpy"]
         if backend == "numba":
             L += ["import math", "", "import numba"]
-        L += ["", "Error = ValueError  # linkwork's Derivation.to_function rebinds this to linkwork.InputError",
-              "", "", "def _lw_input(x, label, nq):",
-              "    x = numpy.asarray(x)",
-              "    if x.dtype.kind in 'biu':", "        x = x.astype(float)",
-              "    if x.dtype.kind not in 'fc':",
-              "        raise Error(f'{label} must hold numbers, got dtype {x.dtype}')",
-              "    if x.ndim == 0 or x.shape[-1] != nq:",
-              "        raise Error(f'{label} must have shape (..., {nq}), got shape {x.shape}')",
-              "    return x", "", "", "def _lw_param(x, label):",
-              "    x = numpy.asarray(x)",
-              "    if x.dtype.kind in 'biu':", "        x = x.astype(float)",
-              "    if x.dtype.kind not in 'fc':",
-              "        raise Error(f'parameter {label} must be a number or an array of numbers, got dtype {x.dtype}')",
-              "    return x", "", "", "def _lw_broadcast(*shapes):",
-              "    try:", "        return numpy.broadcast_shapes(*shapes)",
-              "    except ValueError:",
-              "        raise Error(f'the batch shapes {list(shapes)} of the arguments do not broadcast') from None"]
+        L += _PRELUDE
         checks = [f"    {x} = _lw_input({x}, {x!r}, {nq})" for x in self.inputs]
         checks += [f"    {x} = _lw_param({x}, {x!r})" for x in pnames]
         batch = ", ".join([f"{x}.shape[:-1]" for x in self.inputs] + [f"{x}.shape" for x in pnames])
         if backend == "numpy":
-            pr = _NumpyCode()
+            pr = NumpyCode()
             L += ["", "", f"def {name}({', '.join(sig)}):", f'    """{self._doc()}"""']
             L += checks
             L += [f"    _lw_dtype = numpy.result_type({', '.join(sig)}, 1.0)",
@@ -557,7 +410,7 @@ class Derivation:
             L.append(f"    return ({', '.join('_lw_out_' + k for k in outs)},)")
             return "\n".join(L) + "\n"
         # numba: a compiled kernel over (N, nq) float64 arrays, scalar code; a Python wrapper around it
-        pr = _MathCode()
+        pr = MathCode()
         parr = [f"_lw_param_{k}" for k in range(len(pnames))]
         kargs = list(self.inputs) + parr + [f"_lw_out_{k}" for k in outs]
         loop = "numba.prange" if parallel else "range"
@@ -627,7 +480,7 @@ class Derivation:
         """
         self._check_name(name)
         names = self._code_names(name)
-        pr = _CCode()
+        pr = CCode()
         sub = {s: sympy.Symbol(names[s]) for s in names}
         nq = len(self.q)
         nout = sum(v.size for v in self.exprs.values())
@@ -659,6 +512,20 @@ class Derivation:
 
 
 # ---------------------------------------------------------------------- derive
+def _check_constant_names(model: Model, qnames: set) -> None:
+    """ModelError if a symbolic model constant is named like a joint symbol."""
+    const_syms = set()
+    for n in ("axis", "R_PJ", "p_PJ", "R_MB", "p_MB"):
+        a = getattr(model, n)
+        if a.dtype == object:
+            for e in a.flat:
+                if isinstance(e, sympy.Basic):
+                    const_syms |= {str(s) for s in e.free_symbols}
+    if const_syms & qnames:
+        raise ModelError(f"model constants use the joint symbol name(s) {sorted(const_syms & qnames)}; "
+                         "rename the constants or the coordinates")
+
+
 def derive(model: Model, outputs=("p", "v", "a"), body=None, point=None, frame: str = "world",
            simplify=False, snap: float = 1e-14) -> Derivation:
     """Derive outputs of a body's (or point's) kinematics symbolically, as a compact straight-line program.
@@ -693,17 +560,8 @@ def derive(model: Model, outputs=("p", "v", "a"), body=None, point=None, frame: 
         raise InputError(f"snap must be a number >= 0, got {snap!r}")
     q, qd, qdd = joint_symbols(model)
     qnames = {str(s) for s in (*q, *qd, *qdd)}
-    const_syms = set()
-    for n in ("axis", "R_PJ", "p_PJ", "R_MB", "p_MB"):
-        a = getattr(model, n)
-        if a.dtype == object:
-            for e in a.flat:
-                if isinstance(e, sympy.Basic):
-                    const_syms |= {str(s) for s in e.free_symbols}
-    if const_syms & qnames:
-        raise ModelError(f"model constants use the joint symbol name(s) {sorted(const_syms & qnames)}; "
-                         "rename the constants or the coordinates")
-    model = _snapped(model, float(snap))
+    _check_constant_names(model, qnames)
+    model = snapped_model(model, float(snap))
     model_t, frame_name, b = _target(model, body, point, qnames)
     raw = _raw_outputs(model_t, outs, frame_name, b, frame, q, qd, qdd)
     t1 = time.perf_counter()
@@ -716,13 +574,13 @@ def derive(model: Model, outputs=("p", "v", "a"), body=None, point=None, frame: 
     inputs = ("q", "qd", "qdd")[:need + 1]
     flat = [sympy.sympify(e) for k in outs for e in exprs[k].flat]
     joint = set(q) | (set(qd) if need >= 1 else set()) | (set(qdd) if need >= 2 else set())
-    free = {e for e in _subtrees(flat) if isinstance(e, sympy.Symbol)}
+    free = {e for e in subtrees(flat) if isinstance(e, sympy.Symbol)}
     params = tuple(sorted(free - set(q) - set(qd) - set(qdd), key=lambda s: _natural_key(s.name)))
     bad = (free - set(params)) - joint
     if bad:                                                        # pragma: no cover - guarded by `need`
         raise ModelError(f"outputs depend on {sorted(map(str, bad))} that are not inputs")
     taken = {s.name for s in free} | qnames
-    program, reduced = _straight_line(flat, q, taken)
+    program, reduced = straight_line(flat, q, taken)
     allowed = set(params) | joint
     for s, e in program:
         _check_atoms(e, allowed)

@@ -30,11 +30,11 @@ from .kinematics import joint_vector, kinematics
 from .model import Model
 from .points import point_kinematics
 
-__all__ = ["jacobian", "jacobian_bias"]
+__all__ = ["jacobian", "jacobian_bias", "resolve_target", "frame_arg"]
 
 
-def _target(model: Model, body, point):
-    """(body index, point in the body frame) for body/point arguments."""
+def resolve_target(model: Model, body, point):
+    """(body index, point in the body frame) for the body/point arguments of the Jacobian functions."""
     if isinstance(point, str):
         f = model.frame(point)
         if body is not None and model.body_index(body) != f.body:
@@ -44,7 +44,8 @@ def _target(model: Model, body, point):
     return b, np.zeros(3) if point is None else point
 
 
-def _frame_arg(frame):
+def frame_arg(frame):
+    """``"world"`` for frame="world", None for "body"; InputError otherwise."""
     if frame not in ("world", "body"):
         raise InputError(f"frame must be 'world' or 'body', got {frame!r}")
     return "world" if frame == "world" else None
@@ -58,8 +59,8 @@ def jacobian(model: Model, q, body=None, point=None, frame: str = "world") -> np
     ``frame``: ``"world"`` (vectors expressed in W) or ``"body"`` (in the body frame).
     """
     q = joint_vector(model, q, "q")
-    b, r = _target(model, body, point)
-    expressed = _frame_arg(frame) or model.names[b]
+    b, r = resolve_target(model, body, point)
+    expressed = frame_arg(frame) or model.names[b]
     E = bk.eye(model.nq, object if bk.is_symbolic(q) or model.is_symbolic else float)
     kin = kinematics(model, q[..., None, :], E)                 # batch (..., nq): one unit rate each
     pk = point_kinematics(kin, b, r, expressed_in=expressed)
@@ -72,8 +73,8 @@ def jacobian_bias(model: Model, q, qd, body=None, point=None, frame: str = "worl
     """The bias J̇ q̇ (..., 6): classical acceleration and angular acceleration at q̈ = 0."""
     q = joint_vector(model, q, "q")
     qd = joint_vector(model, qd, "qd")
-    b, r = _target(model, body, point)
-    expressed = _frame_arg(frame) or model.names[b]
+    b, r = resolve_target(model, body, point)
+    expressed = frame_arg(frame) or model.names[b]
     kin = kinematics(model, q, qd, bk.zeros(qd.shape, bk.result_dtype(qd)))
     pk = point_kinematics(kin, b, r, expressed_in=expressed)
     al = kin.alpha_WB_W[..., b, :] if expressed == "world" else kin.alpha_WB_B[..., b, :]

@@ -42,6 +42,7 @@ from sympy.simplify.fu import TR8
 
 from .errors import InputError, ModelError
 from .model import Model
+from .printers import NumpyCode
 
 __all__ = ["joint_symbols", "rate_names", "simplify", "compact", "latex", "show", "to_text", "lambdify"]
 
@@ -238,7 +239,8 @@ def _angle_symbols(q):
     return qs
 
 
-def _short_name(kind: str, idx: list[int]) -> str:
+def short_name(kind: str, idx: list[int]) -> str:
+    """The slides' name of sin/cos of a sum of joint angles: ``short_name("s", [1, 2])`` is ``"s12"``."""
     if all(i < 10 for i in idx):
         return kind + "".join(str(i) for i in idx)
     return kind + "_" + ",".join(str(i) for i in idx)
@@ -250,7 +252,7 @@ def _compact_scalar(e, pos):
         terms = f.args[0].as_coefficients_dict()
         if terms and all(k in pos and v == 1 for k, v in terms.items()):
             idx = sorted(pos[k] for k in terms)
-            rep[f] = sympy.Symbol(_short_name("s" if isinstance(f, sympy.sin) else "c", idx))
+            rep[f] = sympy.Symbol(short_name("s" if isinstance(f, sympy.sin) else "c", idx))
     return e.xreplace(rep)
 
 
@@ -465,7 +467,8 @@ def lambdify(args, expr, cse: bool = True):
     each argument an array of shape ``(...,) + s``; the batch dimensions ``...``
     of all arguments broadcast, and the result has shape ``(...,) + expr.shape``
     — constant elements (an exact 0) are broadcast too.  Built on
-    ``sympy.lambdify`` with the ``numpy`` module (and common subexpressions
+    ``sympy.lambdify`` with the ``numpy`` module and linkwork's NumPy printer
+    (:class:`linkwork.printers.NumpyCode`: floats exact, ``1/x``; and common subexpressions
     eliminated once, ``cse``); complex inputs give complex outputs.  Every free
     symbol of ``expr`` must be among the arguments (substitute model constants
     such as ``l1`` first).
@@ -504,7 +507,8 @@ def lambdify(args, expr, cse: bool = True):
                          "substitute them (e.g. model constants) or add them to args")
     out_shape = ex.shape
     flat_exprs = list(ex.flat)
-    fn = sympy.lambdify(flat_syms, flat_exprs, modules="numpy", cse=cse, dummify=True) if flat_exprs else None
+    fn = sympy.lambdify(flat_syms, flat_exprs, modules="numpy", printer=NumpyCode({"inline": True}), cse=cse,
+                         dummify=True) if flat_exprs else None
     arg_shapes = [a.shape for a in arg_arrays]
 
     def f(*values):
