@@ -9,16 +9,17 @@ implementation of the algorithms.
 (5, 3)
 """
 
-from . import (backend, codegen, compiled, fast, framemotion, interop, io, joints, loops, mechanisms, mobility,
+from . import (backend, codegen, compiled, engines, fast, framemotion, interop, io, joints, loops, mechanisms, mobility,
                notebook, platform, plot, reduction, se3, so3, symbolic, testing)
 from .dh import from_dh
 from .compiled import CompiledKinematics, compile_kinematics
 from .fast import fast_jacobian, fast_kinematics
 from .io import load_urdf, parse_urdf
 from .errors import ConvergenceError, InputError, LinkworkError, ModelError, SingularityError
-from .jacobians import jacobian, jacobian_bias
+from .jacobians import jacobian_bias
 from .framemotion import FrameMotion
-from .kinematics import BodyState, Kinematics, body_step, joint_vector, kinematics
+from .kinematics import BodyState, Kinematics, body_step, joint_vector
+from .engines import jacobian, kinematics   # the reference or a compiled engine: engine="auto"|"numpy"|...
 from .loops import (LoopMotion, LoopSolution, LoopWarning, Mechanism, MobilityWarning, NoAssemblyError,
                     SingularityReport, SingularityWarning, assembly_modes, classify_singularity, constraint_bias,
                     constraint_equations, constraint_jacobian, constraints, follow, motion, solve)
@@ -34,8 +35,8 @@ notebook.install()          # Jupyter display hooks (the top floor attaches them
 __version__ = "0.1.0"
 
 __all__ = [
-    "backend", "codegen", "compiled", "fast", "framemotion", "joints", "notebook", "interop", "io", "loops", "mechanisms", "platform", "plot",
-    "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf",
+    "backend", "codegen", "compiled", "engines", "fast", "framemotion", "joints", "notebook", "interop", "io",
+    "loops", "mechanisms", "platform", "plot", "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf",
     "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed",
     "jacobian", "jacobian_bias", "kinematics", "joint_vector",
     "Kinematics", "Model", "ModelBuilder", "Frame", "FrameMotion", "BodyState", "body_step",
