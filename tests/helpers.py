@@ -143,3 +143,92 @@ def kernel_cache_dir(root: Path) -> Path:
     d = root / KERNEL_CACHE / h.hexdigest()[:16]
     d.mkdir(parents=True, exist_ok=True)
     return d
+
+
+# --------------------------------------------------------------------------------------------- closed loops
+#: Finite-difference steps and tolerances of :func:`fd_check`.  The solver stops at |Φ|∞ ≤ 1e-13, so solved
+#: coordinates carry an error δ ≈ 1e-13/σ_min(Φ_p) ≲ 1e-12.  Central differences with step h: velocity
+#: error h²|q⁽³⁾|/6 + δ/h, acceleration error h²|q⁽⁴⁾|/12 + 4δ/h².  With h = 1e-4 (velocity) that is
+#: ≲ 2e-8 + 1e-8; with h = 1e-3 (acceleration) ≲ 1e-6 + 4e-6 for derivatives of order ≤ 10 — hence the
+#: tolerances 1e-6 and 1e-4 (relative to the size of the quantity + 1), while any wrong term is O(1).
+LOOP_H_V, LOOP_H_A = 1e-4, 1e-3
+LOOP_TOL_V, LOOP_TOL_A = 1e-6, 1e-4
+LOOP_SOLVE_TOL = 1e-13
+
+
+def _loop_along(a0, ad, add, t):
+    return {k: a0[k] + ad[k] * t + 0.5 * add[k] * t * t for k in a0}
+
+
+def fd_check(mech, a0, ad, add, guess=None, body_check=True):
+    """Solve a closed-loop mechanism along q_a(t) = a0 + ȧ t + ½ ä t² and compare the analytic rates
+    with central differences.
+
+    Returns (solution at t = 0, motion) after asserting:
+      Φ ≈ 0, Φ_q q̇ ≈ 0, Φ_q q̈ + b ≈ 0, and q̇, q̈, every body's v, ω, a, α vs differences.
+    """
+    from linkwork.loops import constraint_bias, constraint_jacobian, constraints, solve
+    from linkwork.platform import angular_acceleration, angular_velocity
+
+    H_V, H_A, TOL_V, TOL_A, SOLVE_TOL = LOOP_H_V, LOOP_H_A, LOOP_TOL_V, LOOP_TOL_A, LOOP_SOLVE_TOL
+    sol = solve(mech, a0, guess, tol=SOLVE_TOL)
+    assert np.all(sol.converged) and np.all(sol.residual <= SOLVE_TOL)
+    mot = sol.motion(ad, add)
+    lm = sol.model
+    q, qd, qdd = sol.q_tree, mot.qd_tree, mot.qdd_tree
+    assert np.abs(constraints(lm, q)).max() <= 1e-12
+    J = constraint_jacobian(lm, q)
+    assert np.abs(J @ qd).max() <= 1e-10 * (1 + np.abs(qd).max())
+    assert np.abs(J @ qdd + constraint_bias(lm, q, qd)).max() <= 1e-9 * (1 + np.abs(qdd).max() + np.abs(qd).max() ** 2)
+    ts = np.array([-H_A, -H_V, H_V, H_A])
+    path = _loop_along(a0, ad, add, ts)
+    sp = solve(mech, path, sol, tol=SOLVE_TOL)
+    qm2, qm1, qp1, qp2 = sp.q_tree
+    qd_fd = (qp1 - qm1) / (2 * H_V)
+    qdd_fd = (qp2 - 2 * q + qm2) / H_A ** 2
+    assert np.allclose(qd, qd_fd, atol=TOL_V * (1 + np.abs(qd).max())), (qd, qd_fd)
+    assert np.allclose(qdd, qdd_fd, atol=TOL_A * (1 + np.abs(qdd).max())), (qdd, qdd_fd)
+    if body_check:
+        kin, kp = mot.kinematics, sp.kinematics
+        R0 = kin.R_WB
+        Rd = (kp.R_WB[2] - kp.R_WB[1]) / (2 * H_V)
+        Rdd = (kp.R_WB[3] - 2 * R0 + kp.R_WB[0]) / H_A ** 2
+        Rd_a = (kp.R_WB[3] - kp.R_WB[0]) / (2 * H_A)
+        v_fd = (kp.p_WB[2] - kp.p_WB[1]) / (2 * H_V)
+        a_fd = (kp.p_WB[3] - 2 * kin.p_WB + kp.p_WB[0]) / H_A ** 2
+        sv = 1 + np.abs(kin.v_WB_W).max() + np.abs(kin.w_WB_W).max()
+        sa = 1 + np.abs(kin.a_WB_W).max() + np.abs(kin.alpha_WB_W).max()
+        assert np.allclose(kin.v_WB_W, v_fd, atol=TOL_V * sv)
+        assert np.allclose(kin.w_WB_W, angular_velocity(R0, Rd), atol=TOL_V * sv)
+        assert np.allclose(kin.a_WB_W, a_fd, atol=TOL_A * sa)
+        assert np.allclose(kin.alpha_WB_W, angular_acceleration(R0, Rd_a, Rdd), atol=TOL_A * sa)
+    return sol, mot
+
+
+def random_loop(n: int, cut: str, seed: int):
+    """Two random spatial chains of R/P joints from the ground, ground -> b1 -> … -> bk and
+    ground -> b(k+1) -> … -> bn (k = n // 2), closed by a ``cut``-type joint between their end
+    bodies, placed where the ends are at a random configuration q0 (so Φ(q0) = 0).  Both sides
+    of the cut move, so every term of the product rule is exercised."""
+    import linkwork as lw
+    from linkwork.loops import Mechanism
+    from linkwork.testing import random_rotation
+
+    rng = np.random.default_rng(seed)
+    m = Mechanism(f"random-{cut}-{seed}")
+    k = n // 2
+    for i in range(1, n + 1):
+        parent = "ground" if i in (1, k + 1) else f"b{i - 1}"
+        jt = "P" if rng.random() < 0.3 else "R"
+        m.add_joint(f"j{i}", jt, parent, f"b{i}", xyz=rng.normal(scale=0.5, size=3),
+                    R=random_rotation(rng), axis=rng.normal(size=3))
+    q0 = rng.uniform(-1, 1, size=n)
+    lm = m.compile([])
+    kin = lw.kinematics(lm.tree, q0)
+    r_c, R_c = rng.normal(scale=0.3, size=3), random_rotation(rng)
+    ia, ib = lm.tree.body_index(f"b{k}"), lm.tree.body_index(f"b{n}")
+    # the frame on the second chain's end at (R_c, r_c); the same frame placed on the first chain's end
+    R_W, p_W = kin.R_WB[ib] @ R_c, kin.p_WB[ib] + kin.R_WB[ib] @ r_c
+    Ra, pa = kin.R_WB[ia], kin.p_WB[ia]
+    m.add_joint("close", cut, f"b{k}", f"b{n}", xyz=Ra.T @ (p_W - pa), R=Ra.T @ R_W, child_xyz=r_c, child_R=R_c)
+    return m, q0

@@ -1,14 +1,7 @@
 """Closed loops: Φ, Φ_q, bias, solve, assembly modes, path following, rates — proven by
-finite differences along solved paths, the 4-bar's Freudenstein equation and circle
-intersection, the slider-crank's closed form, and random closed mechanisms.
-
-Finite-difference tolerances.  The solver stops at |Φ|∞ ≤ 1e-13, so solved
-coordinates carry an error δ ≈ 1e-13/σ_min(Φ_p) ≲ 1e-12.  Central differences
-with step h: velocity error h²|q'''|/6 + δ/h, acceleration error h²|q''''|/12 +
-4δ/h².  With h = 1e-4 (velocity) that is ≲ 2e-8 + 1e-8; with h = 1e-3
-(acceleration) ≲ 1e-6 + 4e-6 for derivatives of order ≤ 10 — hence the
-tolerances 1e-6 and 1e-4 below (relative to the size of the quantity + 1),
-while any wrong term is O(1).
+finite differences along solved paths (``helpers.fd_check``, whose tolerances are reasoned
+there), the 4-bar's Freudenstein equation and circle intersection, the slider-crank's closed
+form, and random closed mechanisms (``helpers.random_loop``).
 """
 
 from __future__ import annotations
@@ -19,60 +12,10 @@ import pytest
 import linkwork as lw
 from linkwork.errors import ConvergenceError, InputError, ModelError, SingularityError
 from linkwork.loops import (
-    Mechanism, NoAssemblyError, SingularityWarning, assembly_modes, constraint_bias, constraint_jacobian,
-    constraints, follow, motion, solve,
+    Mechanism, NoAssemblyError, SingularityWarning, assembly_modes, constraint_jacobian, constraints, follow, solve,
 )
 from linkwork.mechanisms.parallel import four_bar, slider_crank
-from linkwork.platform import angular_acceleration, angular_velocity
-from linkwork.testing import random_rotation
-
-H_V, H_A = 1e-4, 1e-3
-TOL_V, TOL_A = 1e-6, 1e-4
-SOLVE_TOL = 1e-13
-
-
-def _along(a0, ad, add, t):
-    return {k: a0[k] + ad[k] * t + 0.5 * add[k] * t * t for k in a0}
-
-
-def fd_check(mech, a0, ad, add, guess=None, body_check=True):
-    """Solve along q_a(t) = a0 + ȧ t + ½ ä t² and compare the analytic rates with central differences.
-
-    Returns (solution at t = 0, motion) after asserting:
-      Φ ≈ 0, Φ_q q̇ ≈ 0, Φ_q q̈ + b ≈ 0, and q̇, q̈, every body's v, ω, a, α vs differences.
-    """
-    sol = solve(mech, a0, guess, tol=SOLVE_TOL)
-    assert np.all(sol.converged) and np.all(sol.residual <= SOLVE_TOL)
-    mot = sol.motion(ad, add)
-    lm = sol.model
-    q, qd, qdd = sol.q_tree, mot.qd_tree, mot.qdd_tree
-    assert np.abs(constraints(lm, q)).max() <= 1e-12
-    J = constraint_jacobian(lm, q)
-    assert np.abs(J @ qd).max() <= 1e-10 * (1 + np.abs(qd).max())
-    assert np.abs(J @ qdd + constraint_bias(lm, q, qd)).max() <= 1e-9 * (1 + np.abs(qdd).max() + np.abs(qd).max() ** 2)
-    ts = np.array([-H_A, -H_V, H_V, H_A])
-    path = _along(a0, ad, add, ts)
-    sp = solve(mech, path, sol, tol=SOLVE_TOL)
-    qm2, qm1, qp1, qp2 = sp.q_tree
-    qd_fd = (qp1 - qm1) / (2 * H_V)
-    qdd_fd = (qp2 - 2 * q + qm2) / H_A ** 2
-    assert np.allclose(qd, qd_fd, atol=TOL_V * (1 + np.abs(qd).max())), (qd, qd_fd)
-    assert np.allclose(qdd, qdd_fd, atol=TOL_A * (1 + np.abs(qdd).max())), (qdd, qdd_fd)
-    if body_check:
-        kin, kp = mot.kinematics, sp.kinematics
-        R0 = kin.R_WB
-        Rd = (kp.R_WB[2] - kp.R_WB[1]) / (2 * H_V)
-        Rdd = (kp.R_WB[3] - 2 * R0 + kp.R_WB[0]) / H_A ** 2
-        Rd_a = (kp.R_WB[3] - kp.R_WB[0]) / (2 * H_A)
-        v_fd = (kp.p_WB[2] - kp.p_WB[1]) / (2 * H_V)
-        a_fd = (kp.p_WB[3] - 2 * kin.p_WB + kp.p_WB[0]) / H_A ** 2
-        sv = 1 + np.abs(kin.v_WB_W).max() + np.abs(kin.w_WB_W).max()
-        sa = 1 + np.abs(kin.a_WB_W).max() + np.abs(kin.alpha_WB_W).max()
-        assert np.allclose(kin.v_WB_W, v_fd, atol=TOL_V * sv)
-        assert np.allclose(kin.w_WB_W, angular_velocity(R0, Rd), atol=TOL_V * sv)
-        assert np.allclose(kin.a_WB_W, a_fd, atol=TOL_A * sa)
-        assert np.allclose(kin.alpha_WB_W, angular_acceleration(R0, Rd_a, Rdd), atol=TOL_A * sa)
-    return sol, mot
+from helpers import fd_check, random_loop
 
 
 # ----------------------------------------------------------------------------- 4-bar
@@ -229,31 +172,6 @@ def test_slider_crank_rates_against_differences():
 
 
 # ----------------------------------------------------------------------------- random closed mechanisms
-def random_loop(n: int, cut: str, seed: int):
-    """Two random spatial chains of R/P joints from the ground, ground -> b1 -> … -> bk and
-    ground -> b(k+1) -> … -> bn (k = n // 2), closed by a ``cut``-type joint between their end
-    bodies, placed where the ends are at a random configuration q0 (so Φ(q0) = 0).  Both sides
-    of the cut move, so every term of the product rule is exercised."""
-    rng = np.random.default_rng(seed)
-    m = Mechanism(f"random-{cut}-{seed}")
-    k = n // 2
-    for i in range(1, n + 1):
-        parent = "ground" if i in (1, k + 1) else f"b{i - 1}"
-        jt = "P" if rng.random() < 0.3 else "R"
-        m.add_joint(f"j{i}", jt, parent, f"b{i}", xyz=rng.normal(scale=0.5, size=3),
-                    R=random_rotation(rng), axis=rng.normal(size=3))
-    q0 = rng.uniform(-1, 1, size=n)
-    lm = m.compile([])
-    kin = lw.kinematics(lm.tree, q0)
-    r_c, R_c = rng.normal(scale=0.3, size=3), random_rotation(rng)
-    ia, ib = lm.tree.body_index(f"b{k}"), lm.tree.body_index(f"b{n}")
-    # the frame on the second chain's end at (R_c, r_c); the same frame placed on the first chain's end
-    R_W, p_W = kin.R_WB[ib] @ R_c, kin.p_WB[ib] + kin.R_WB[ib] @ r_c
-    Ra, pa = kin.R_WB[ia], kin.p_WB[ia]
-    m.add_joint("close", cut, f"b{k}", f"b{n}", xyz=Ra.T @ (p_W - pa), R=Ra.T @ R_W, child_xyz=r_c, child_R=R_c)
-    return m, q0
-
-
 def _well_conditioned_loop(n, cut, seed):
     """A random loop and the actuated set with the best-conditioned Φ_p at q0 (σ_min/σ_max > 0.05),
     so that the test exercises generic — not near-singular — configurations."""
@@ -388,3 +306,81 @@ def test_tree_mechanisms_solve_move_and_count_without_constraints():
     r = lw.mobility(m)
     assert r.rank_mobility == 6 and r.grubler == 6 and r.rank == 0 and r.notes[0].startswith("a tree")
     assert len(lw.assembly_modes(m, q)) == 1
+
+
+# ----------------------------------------------------------------------------- the package's new seams
+def test_compile_is_memoised_on_the_frozen_description():
+    """A builder compiles once per description; any edit (even of ``home``, or of a point through the
+    public dict) is a new snapshot and a new compiled model; the description it holds is frozen."""
+    import dataclasses
+
+    m = four_bar(D_, A_, B_, C_)
+    lm = m.compile()
+    assert m.compile() is lm and m.compile(["theta2"]) is lm
+    assert four_bar(D_, A_, B_, C_).compile() is lm                   # equal descriptions share one
+    spec = lm.mechanism
+    assert spec.key == m.freeze().key and spec.actuated == ("theta2",)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.name = "other"
+    with pytest.raises(TypeError):
+        spec.points["X"] = ("ground", np.zeros(3))
+    with pytest.raises(ValueError):
+        spec.points["C"][1][0] = 9.0                                  # read-only arrays
+    m.home["theta2"] = 0.25
+    lm2 = m.compile()
+    assert lm2 is not lm and lm2.mechanism.home["theta2"] == 0.25 and spec.home["theta2"] != 0.25
+    m.points["C"] = (m.points["C"][0], np.array([0.0, 0.1, 0.0]))
+    assert m.compile() is not lm2
+    # the frozen description is a mechanism too: solve, mobility and the Φ helpers take it
+    sol = solve(lm.mechanism, {"theta2": 0.7})
+    assert np.array_equal(sol.q_tree, solve(four_bar(D_, A_, B_, C_), {"theta2": 0.7}).q_tree)
+    assert lw.mobility(lm.mechanism).rank_mobility == 1 and constraints(lm.mechanism, sol.q_tree).shape == (5,)
+
+
+def test_mechanism_validates_with_the_models_validators():
+    m = Mechanism("v")
+    with pytest.raises(ModelError, match="rotation is not orthonormal"):
+        m.add_joint("j", "R", "ground", "a", R=np.diag([1.0, 2.0, 1.0]))
+    with pytest.raises(ModelError, match="non-finite"):
+        m.add_joint("j", "R", "ground", "a", xyz=(0.0, np.inf, 0.0))
+    with pytest.raises(ModelError, match="is zero"):
+        m.add_joint("j", "R", "ground", "a", axis=(0, 0, 0))
+    assert m.joints == []                                             # nothing half-added
+    m.add_joint("j", "revolute", "ground", "a", axis=(0, 0, 2))
+    assert m.joint("j").type == "R" and m.joint("j").axes[0].tolist() == [0.0, 0.0, 1.0]
+    assert lw.loops.JOINT_ROWS == {n: 6 - j.dof for n, j in lw.joints.JOINTS.items()}
+
+
+def test_the_results_frames_are_frame_motions():
+    """LoopSolution.frame/pose/point and LoopMotion.point/frame give the one frame-motion type; a point
+    frame's ω and α (from Ṙ Rᵀ of the points' frame) equal the platform body's."""
+    m = lw.mechanisms.three_rps_ss(0.7, 1.0)                          # "platform": a point frame of S1, S2, S3
+    sol = solve(m, {"l1": 1.2, "l2": 1.0, "l3": 0.8})
+    f = sol.frame("platform")
+    assert isinstance(f, lw.FrameMotion) and f.w_WF_W is None
+    R, p = sol.pose("platform")
+    assert np.array_equal(R, f.R_WF) and np.array_equal(p, f.p_WF) and np.array_equal(sol.point("S1"), sol.frame("S1").p)
+    mot = sol.motion({"l1": 0.1, "l2": -0.2, "l3": 0.3}, {"l1": 0.0, "l2": 0.1, "l3": 0.0})
+    pk = mot.point("S2")
+    assert isinstance(pk, lw.FrameMotion) and np.allclose(pk.p, sol.point("S2"), atol=0)
+    pf = mot.frame("platform")
+    assert isinstance(pf, lw.FrameMotion) and pf.name == "platform"
+    h, ld = 1e-5, {"l1": 0.1, "l2": -0.2, "l3": 0.3}                 # ω = vee(Ṙ Rᵀ), Ṙ by central differences
+    near = solve(m, {k: v + np.array([-h, h]) * ld[k] for k, v in {"l1": 1.2, "l2": 1.0, "l3": 0.8}.items()}, sol)
+    Rm, Rp = near.frame("platform").R_WF
+    assert np.allclose(pf.w_WF_W, lw.platform.angular_velocity(f.R_WF, (Rp - Rm) / (2 * h)), atol=1e-7)
+    assert np.array_equal(pf.w_space, pf.w_WF_W) and np.array_equal(pf.pd, pf.v_WF_W) and np.array_equal(pf.pdd, pf.a)
+    assert np.allclose(pf.Rd, lw.so3.skew(pf.w_WF_W) @ pf.R_WF, atol=0)
+
+
+def test_a_cut_spherical_joint_is_the_difference_of_its_frames_jacobians():
+    """Φ_q of a spherical cut is J_v(p_C) − J_v(p_P) of the cut joint's frame origins on its two bodies
+    (lw.jacobian of the tree), the J_WF1 − J_WF2 pattern, on both engines."""
+    m, q0 = random_loop(6, "spherical", 3)
+    lm = m.compile([])
+    j = lm.cut_joints[0]
+    q = q0 + 0.2 * np.random.default_rng(0).normal(size=q0.shape)
+    JP = lw.jacobian(lm.tree, q, body=j.parent, point=j.p_PJ)[:3]
+    JC = lw.jacobian(lm.tree, q, body=j.child, point=j.p_CJ)[:3]
+    for fast in (True, False):
+        assert np.allclose(lm.phi_q(q, fast=fast), JC - JP, rtol=0, atol=1e-12)

@@ -9,7 +9,7 @@
   result does not depend on the batch it is in, nor on the thread split;
 * driven distances (``add_distance(..., actuated=True)``): Φ ≈ 0, Φ_q q̇ ≈ 0,
   Φ_q q̈ + b ≈ 0 and finite differences of positions along solved paths
-  (``test_loops.fd_check``); Φ_a = −2l; the joint-graph Stewart–Gough and the
+  (``helpers.fd_check``); Φ_a = −2l; the joint-graph Stewart–Gough and the
   compact one give the same poses, twists and accelerations; bad input is refused.
 """
 
@@ -21,6 +21,7 @@ import sympy as sp
 
 import linkwork as lw
 from linkwork import loops
+from linkwork.loops import loopmodel, solver
 from linkwork.errors import InputError, ModelError
 from linkwork.loops import Mechanism, assembly_modes, constraint_jacobian, follow, solve
 from linkwork.mechanisms.parallel import (
@@ -28,7 +29,7 @@ from linkwork.mechanisms.parallel import (
 )
 from linkwork.mobility import mobility
 from linkwork.so3 import rpy_to_R
-from test_loops import fd_check, random_loop
+from helpers import fd_check, random_loop
 
 ANG_B = np.deg2rad([0, 10, 120, 130, 240, 250])
 ANG_P = np.deg2rad([-20, 40, 100, 160, 220, 280])
@@ -149,8 +150,9 @@ def test_trees_have_no_rows_on_either_path():
 
 
 # ----------------------------------------------------------------------------- the solver
-def _lm_both(lm, q0, cols, tol=1e-12, max_iter=60):
-    return loops._lm(lm, q0, cols, tol, max_iter, fast=True), loops._lm(lm, q0, cols, tol, max_iter, fast=False)
+def _solve_both(lm, q0, cols, tol=1e-12, max_iter=60):
+    return (solver.levenberg_marquardt(lm, q0, cols, tol, max_iter, fast=True),
+            solver.levenberg_marquardt(lm, q0, cols, tol, max_iter, fast=False))
 
 
 def test_compiled_solver_gives_the_reference_iterates():
@@ -159,7 +161,7 @@ def test_compiled_solver_gives_the_reference_iterates():
     L = _lengths(R, p)
     q0 = np.repeat(lm.guess_vector(None)[None], 40, 0)
     q0[:, list(lm.actuated)] = np.stack([L[k] for k in lm.actuated_names], -1)
-    (q1, r1, i1, c1, s1), (q0_, r0, i0, c0, s0) = _lm_both(lm, q0, lm.passive)
+    (q1, r1, i1, c1, s1), (q0_, r0, i0, c0, s0) = _solve_both(lm, q0, lm.passive)
     assert np.all(c1) and np.all(c0) and r1.max() <= 1e-12
     assert np.array_equal(i1, i0) and np.array_equal(s1, s0)
     assert np.abs(q1 - q0_).max() < 1e-10
@@ -169,15 +171,15 @@ def test_compiled_solver_gives_the_reference_iterates():
     q0[:, 0] = [0.5, 1.0, 2.0]
     q0[1, list(lm4.passive)] += [2.0, -1.0]
     far = four_bar(10.0, 1.0, 3.0, 3.5).compile()              # 1 + 3 + 3.5 < 10: no assembly at all
-    (_, r1, i1, c1, s1), (_, r0, i0, c0, s0) = _lm_both(far, q0, far.passive, max_iter=30)
+    (_, r1, i1, c1, s1), (_, r0, i0, c0, s0) = _solve_both(far, q0, far.passive, max_iter=30)
     assert not c1.any() and not c0.any() and np.array_equal(i1, i0) and np.array_equal(s1, s0) and s1.any()
-    (qa, r1, i1, c1, s1), (qb, r0, i0, c0, s0) = _lm_both(lm4, q0, lm4.passive)
+    (qa, r1, i1, c1, s1), (qb, r0, i0, c0, s0) = _solve_both(lm4, q0, lm4.passive)
     assert c1.all() and np.array_equal(i1, i0) and np.abs(qa - qb).max() < 1e-10
     # max_iter = 0 only evaluates; an empty batch is an empty result
-    (qa, r1, i1, c1, _), (qb, r0, i0, c0, _) = _lm_both(lm4, q0, lm4.passive, max_iter=0)
+    (qa, r1, i1, c1, _), (qb, r0, i0, c0, _) = _solve_both(lm4, q0, lm4.passive, max_iter=0)
     assert np.array_equal(qa, q0) and np.array_equal(qb, q0) and np.allclose(r1, r0, rtol=1e-12)
     assert not i1.any() and not i0.any()
-    (qa, r1, *_), _ = _lm_both(lm, np.zeros((0, lm.tree.nq)), lm.passive)
+    (qa, r1, *_), _ = _solve_both(lm, np.zeros((0, lm.tree.nq)), lm.passive)
     assert qa.shape == (0, lm.tree.nq) and r1.shape == (0,)
 
 
@@ -192,11 +194,11 @@ def test_a_sample_does_not_depend_on_its_batch_or_the_threads(monkeypatch):
     for k in (0, 7, 4999):
         one = solve(m, {n: v[k] for n, v in L.items()}, raise_on_failure=False)
         assert np.array_equal(one.q_tree, full.q_tree[k]) and one.iterations == full.iterations[k]
-    monkeypatch.setattr(loops, "_PARALLEL_MIN", 10 ** 9)        # all in the calling thread
+    monkeypatch.setattr(solver, "PARALLEL_MIN", 10 ** 9)        # all in the calling thread
     serial = solve(m, L, raise_on_failure=False)
     assert np.array_equal(serial.q_tree, full.q_tree) and np.array_equal(serial.iterations, full.iterations)
-    monkeypatch.setattr(loops, "_BLOCK", 77)                    # other block sizes, too
-    monkeypatch.setattr(loops, "_PARALLEL_MIN", 100)
+    monkeypatch.setattr(solver, "BLOCK", 77)                    # other block sizes, too
+    monkeypatch.setattr(solver, "PARALLEL_MIN", 100)
     other = solve(m, L, raise_on_failure=False)
     assert np.array_equal(other.q_tree, full.q_tree)
 
@@ -205,12 +207,13 @@ def test_reference_fallback_without_numba_and_for_symbolic_models(monkeypatch):
     m = stewart_gough_ss(BASE, PLAT)
     L = _lengths(*_random_poses(6, 4))
     fast = solve(m, L)
-    monkeypatch.setattr(loops, "_NUMBA_OK", False)
+    real = loopmodel.numba_available
+    monkeypatch.setattr(loopmodel, "numba_available", lambda: False)
     ref = solve(m, L)                                            # fast=None falls back silently
     assert np.abs(ref.q_tree - fast.q_tree).max() < 1e-10 and np.array_equal(ref.iterations, fast.iterations)
     with pytest.raises(ImportError, match="Numba"):
         solve(m, L, fast=True)
-    monkeypatch.setattr(loops, "_NUMBA_OK", None)
+    monkeypatch.setattr(loopmodel, "numba_available", real)
     sym = three_rps_ss(sp.Symbol("a"), 1).compile()
     q = sym.guess_vector(None)
     assert sym.phi(q).dtype == object                           # the reference, symbolic

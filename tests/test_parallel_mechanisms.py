@@ -1,16 +1,15 @@
 """Stewart–Gough 6-UPS, planar 3-RPR and delta robot: closed-form inverse kinematics as the
-oracle for the (numerical) forward solve, and the rate checks of test_loops.fd_check."""
+oracle for the (numerical) forward solve, and the rate checks of helpers.fd_check."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from linkwork.loops import assembly_modes, solve
 from linkwork.mechanisms.parallel import delta_robot, planar_3rpr, stewart_gough
 from linkwork.mobility import mobility
 from linkwork.so3 import rot_z, rpy_to_R
-from test_loops import fd_check
+from helpers import fd_check
 
 ANG_B = np.deg2rad([0, 10, 120, 130, 240, 250])
 ANG_P = np.deg2rad([-20, 40, 100, 160, 220, 280])

@@ -91,3 +91,25 @@ def test_bad_points():
         frame_from_points(TRI, x_sense="up")
     with pytest.raises(InputError, match="velocities too"):
         frame_from_points(TRI, None, TRI)
+
+
+def test_the_frame_is_a_frame_motion_with_the_old_names_as_aliases():
+    """frame_from_points returns the one frame-motion type: w_WF_W = vee(Ṙ Rᵀ), v_WF_W = ṗ, and the
+    PointFrame names (w_space, w_body, pd, Rd, …) read the same numbers."""
+    import linkwork as lw
+
+    rng = np.random.default_rng(3)
+    R0, p0 = random_rotation(rng), rng.normal(size=3)
+    w, v, a = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    al = -1.3 * w / np.linalg.norm(w)                       # _rigid turns about a fixed axis
+    pts = rng.normal(size=(3, 3))                           # coplanar with their centroid
+    _, p, P = _rigid(0.0, R0, p0, w, v, al, a, pts)
+    wd = cross(w, P - p)
+    f = frame_from_points(P, v + wd, a + cross(al, P - p) + cross(w, wd), name="plate")
+    assert isinstance(f, lw.FrameMotion) and lw.platform.PointFrame is lw.FrameMotion and f.name == "plate"
+    assert np.allclose(f.w_WF_W, w, atol=1e-12) and np.allclose(f.alpha_WF_W, al, atol=1e-12)
+    assert np.allclose(f.w_WF_F, f.R_WF.T @ w, atol=1e-12) and np.allclose(f.v_WF_W, np.mean(v + wd, 0), atol=1e-12)
+    assert f.w_space is f.w_WF_W and f.pd is f.v_WF_W and f.pdd is f.a_WF_W and f.alpha_space is f.alpha_WF_W
+    assert np.allclose(f.Rd, skew(w) @ f.R, atol=1e-12) and np.allclose(f.w_body, f.w_WF_F, atol=0)
+    g = frame_from_points(P)
+    assert g.w_WF_W is None and g.Rd is None and g.Rdd is None

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .so3 import cross, matvec, transpose
+from .so3 import cross, matvec, skew, transpose
 
 __all__ = ["FrameMotion", "fixed_frame_motion", "transport"]
 
@@ -135,6 +135,50 @@ class FrameMotion:
     def a(self):
         """Classical acceleration of the origin, expressed in ``expressed_in``."""
         return self._expressed(self.a_WF_W)
+
+    # ------------------------------------------- the names of linkwork.platform.PointFrame (aliases)
+    @property
+    def w_space(self):
+        """w_WF_W (PointFrame's name: ω in the space frame, vee(Ṙ Rᵀ))."""
+        return self.w_WF_W
+
+    @property
+    def w_body(self):
+        """w_WF_F (PointFrame's name: ω in the body frame, vee(Rᵀ Ṙ))."""
+        return self.w_WF_F
+
+    @property
+    def alpha_space(self):
+        """alpha_WF_W (PointFrame's name)."""
+        return self.alpha_WF_W
+
+    @property
+    def alpha_body(self):
+        """alpha_WF_F (PointFrame's name)."""
+        return self.alpha_WF_F
+
+    @property
+    def pd(self):
+        """v_WF_W = ṗ_WF (PointFrame's name)."""
+        return self.v_WF_W
+
+    @property
+    def pdd(self):
+        """a_WF_W = p̈_WF (PointFrame's name)."""
+        return self.a_WF_W
+
+    @property
+    def Rd(self):
+        """Ṙ_WF = [w_WF_W]× R_WF (PointFrame's name)."""
+        return None if self.w_WF_W is None else skew(self.w_WF_W) @ self.R_WF
+
+    @property
+    def Rdd(self):
+        """R̈_WF = ([alpha_WF_W]× + [w_WF_W]×²) R_WF (PointFrame's name)."""
+        if self.alpha_WF_W is None:
+            return None
+        S = skew(self.w_WF_W)
+        return (skew(self.alpha_WF_W) + S @ S) @ self.R_WF
 
     @property
     def T_WF(self) -> np.ndarray:

@@ -32,6 +32,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .kinematics import kinematics
+from .loops.errors import MobilityWarning
+from .loops.mechanism import Mechanism, MechanismSpec
+from .loops.solver import rank_mobility
 from .so3 import matvec
 
 __all__ = ["MobilityReport", "grubler_kutzbach", "rank_mobility", "mobility"]
@@ -46,34 +49,6 @@ def grubler_kutzbach(n_bodies: int, n_joints: int, freedoms, lam: int = 6) -> in
     1
     """
     return int(lam * (n_bodies - n_joints - 1) + sum(freedoms))
-
-
-def _assemble(lm, q=None, seed: int = 0):
-    """A configuration with Φ(q) = 0 (Levenberg–Marquardt in all coordinates), or None."""
-    from .loops import _lm
-
-    q0 = lm.guess_vector(None) if q is None else np.asarray(q, dtype=float)
-    q0 = q0.reshape(-1, lm.tree.nq)[:1]
-    allc = list(range(lm.tree.nq))
-    qs, r, *_ = _lm(lm, q0, allc, 1e-11, 80)
-    if r[0] <= 1e-11:
-        return qs[0], True
-    rng = np.random.default_rng(seed)
-    starts = np.repeat(q0, 16, 0) + 0.3 * rng.normal(size=(16, lm.tree.nq))
-    qs, r, *_ = _lm(lm, starts, allc, 1e-11, 80)
-    k = int(np.argmin(r))
-    return (qs[k], True) if r[k] <= 1e-11 else (q0[0], False)
-
-
-def rank_mobility(lm, q=None, tol: float = 1e-8):
-    """(n_q − rank Φ_q, rank, q, assembled) at an assembled configuration near ``q`` (default: home)."""
-    qa, ok = _assemble(lm, q)
-    if lm.n_constraints == 0:
-        return lm.tree.nq, 0, qa, ok
-    J = lm.phi_q(qa)
-    s = np.linalg.svd(J, compute_uv=False)
-    rank = int(np.sum(s > tol * max(1.0, s[0])))
-    return lm.tree.nq - rank, rank, qa, ok
 
 
 @dataclass
@@ -127,10 +102,13 @@ def mobility(mechanism, q=None, actuated=None, tol: float = 1e-8) -> MobilityRep
 
     ``notes`` say when the counts differ and when the number of actuated joints
     does not match the (rank) mobility; the latter also warns (:class:`MobilityWarning`).
-    """
-    from .loops import Mechanism, MobilityWarning
 
-    lm = mechanism.compile(actuated) if isinstance(mechanism, Mechanism) else mechanism
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> r = mobility(four_bar(4.0, 1.0, 3.0, 3.5))
+    >>> r.planar, r.grubler, r.rank_mobility, r.grubler_spatial
+    (True, 1, 1, -2)
+    """
+    lm = mechanism.compile(actuated) if isinstance(mechanism, (Mechanism, MechanismSpec)) else mechanism
     mech = lm.mechanism
     N = len(mech.bodies)
     J = len(mech.joints)

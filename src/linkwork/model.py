@@ -280,6 +280,14 @@ def _vector(p, where: str) -> np.ndarray:
     return p
 
 
+#: The builder's validators, public for the other builders (linkwork.loops.Mechanism checks its joints,
+#: points and limits with them, so that a mechanism and a model refuse the same input in the same words).
+check_rotation = _rotation
+check_vector = _vector
+check_unit_axis = _unit_axis
+check_limits = _limits
+
+
 class ModelBuilder:
     """Build a :class:`Model` body by body (a tree: each body names an existing parent).
 

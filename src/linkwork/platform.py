@@ -32,8 +32,6 @@ array([0., 0., 2.])
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from . import backend as bk
@@ -62,7 +60,15 @@ def angular_velocity(R, Rd, frame: str = "space"):
 
 
 def angular_acceleration(R, Rd, Rdd, frame: str = "space"):
-    """α = d ω / dt: vee(R̈ Rᵀ + Ṙ Ṙᵀ) (space) or vee(Rᵀ R̈ + Ṙᵀ Ṙ) (body)."""
+    """α = d ω / dt: vee(R̈ Rᵀ + Ṙ Ṙᵀ) (space) or vee(Rᵀ R̈ + Ṙᵀ Ṙ) (body).
+
+    >>> import numpy as np
+    >>> from linkwork.so3 import rot_z, skew
+    >>> R, w, al = rot_z(0.3), np.array([0.0, 0.0, 1.5]), np.array([0.0, 0.0, -2.0])
+    >>> Rd, Rdd = skew(w) @ R, (skew(al) + skew(w) @ skew(w)) @ R
+    >>> np.round(angular_acceleration(R, Rd, Rdd), 12) + 0.0
+    array([ 0.,  0., -2.])
+    """
     R, Rd, Rdd = np.asarray(R), np.asarray(Rd), np.asarray(Rdd)
     if frame == "space":
         return vee(Rdd @ transpose(R) + Rd @ transpose(Rd))
@@ -71,33 +77,11 @@ def angular_acceleration(R, Rd, Rdd, frame: str = "space"):
     raise InputError(f"frame must be 'space' or 'body', got {frame!r}")
 
 
-@dataclass(frozen=True, eq=False)
-class PointFrame:
-    """A frame's pose ``R`` (..., 3, 3), ``p`` (..., 3) and, when known, their first and
-    second time derivatives; ω and α in the space (W) or body frame as properties."""
-
-    R: np.ndarray
-    p: np.ndarray
-    Rd: np.ndarray | None = None
-    pd: np.ndarray | None = None
-    Rdd: np.ndarray | None = None
-    pdd: np.ndarray | None = None
-
-    @property
-    def w_space(self):
-        return None if self.Rd is None else angular_velocity(self.R, self.Rd, "space")
-
-    @property
-    def w_body(self):
-        return None if self.Rd is None else angular_velocity(self.R, self.Rd, "body")
-
-    @property
-    def alpha_space(self):
-        return None if self.Rdd is None else angular_acceleration(self.R, self.Rd, self.Rdd, "space")
-
-    @property
-    def alpha_body(self):
-        return None if self.Rdd is None else angular_acceleration(self.R, self.Rd, self.Rdd, "body")
+#: the result of :func:`frame_from_points` (documented alias): the one frame-motion type, whose
+#: ``Rd``, ``pd``, ``Rdd``, ``pdd``, ``w_space``, ``w_body``, ``alpha_space``, ``alpha_body`` are the
+#: names this class had (aliases of Ṙ = [w_WF_W]× R_WF, v_WF_W, R̈, a_WF_W, w_WF_W, w_WF_F, alpha_WF_W,
+#: alpha_WF_F)
+PointFrame = FrameMotion
 
 
 def _dot(a, b):
@@ -128,14 +112,25 @@ def _cross3(a, b):
 
 
 def frame_from_points(points, velocities=None, accelerations=None, x_point: int = 0,
-                      x_sense: str = "outward") -> PointFrame:
+                      x_sense: str = "outward", name: str = "") -> FrameMotion:
     """The frame of a platform through ``points`` (..., n ≥ 3, 3), with its rates.
 
     Origin: the centroid p.  x: toward ``points[x_point]`` from p (``x_sense="outward"``)
     or from it toward p (``"inward"``).  z: the normal (P₁ − P₀) × (P₂ − P₀) of the
     first three points, normalised (for n > 3 the first three must not be collinear).
     y = z × x.  With ``velocities`` (and ``accelerations``) of the points, Ṙ, ṗ (and
-    R̈, p̈) by the product rule; ω and α are then the :class:`PointFrame` properties.
+    R̈, p̈) by the product rule, and then
+
+        w_WF_W = vee(Ṙ Rᵀ)      v_WF_W = ṗ      alpha_WF_W = vee(R̈ Rᵀ + Ṙ Ṙᵀ)      a_WF_W = p̈
+
+    returned as a :class:`~linkwork.framemotion.FrameMotion` named ``name`` (``.Rd``,
+    ``.w_space``… are its aliases of the old :class:`PointFrame` names).
+
+    >>> import numpy as np
+    >>> S = np.array([[1.0, 0, 0], [-0.5, np.sqrt(3) / 2, 0], [-0.5, -np.sqrt(3) / 2, 0]])
+    >>> f = frame_from_points(S, np.cross([0.0, 0.0, 2.0], S), np.zeros((3, 3)) - 4 * S)
+    >>> np.round(f.w_WF_W, 12) + 0.0, np.round(f.a_WF_W, 12) + 0.0     # spinning at 2 rad/s about z
+    (array([0., 0., 2.]), array([0., 0., 0.]))
     """
     P = bk.asarray(points)
     if P.ndim < 2 or P.shape[-1] != 3 or P.shape[-2] < 3:
@@ -171,7 +166,9 @@ def frame_from_points(points, velocities=None, accelerations=None, x_point: int 
     z = _normalize(*_cross3(d1, d2))
     y = _cross3(z, x)
     R = [None if x[k] is None else np.stack([x[k], y[k], z[k]], axis=-1) for k in range(3)]
-    return PointFrame(R[0], c[0], R[1], c[1], R[2], c[2])
+    w = None if R[1] is None else angular_velocity(R[0], R[1])
+    alpha = None if R[2] is None else angular_acceleration(R[0], R[1], R[2])
+    return FrameMotion(R[0], c[0], w, c[1], alpha, c[2], name=name)
 
 
 def frame_of_points(kin, names, x_point: int = 0, x_sense: str = "outward", name: str = "") -> FrameMotion:
@@ -200,5 +197,4 @@ def frame_of_points(kin, names, x_point: int = 0, x_sense: str = "outward", name
     P = np.stack([f.p_WF for f in fms], -2)
     V = None if fms[0].v_WF_W is None else np.stack([f.v_WF_W for f in fms], -2)
     A = None if fms[0].a_WF_W is None else np.stack([f.a_WF_W for f in fms], -2)
-    f = frame_from_points(P, V, A, x_point=x_point, x_sense=x_sense)
-    return FrameMotion(f.R, f.p, f.w_space, f.pd, f.alpha_space, f.pdd, name=name)
+    return frame_from_points(P, V, A, x_point=x_point, x_sense=x_sense, name=name)

@@ -1,0 +1,126 @@
+"""Rates of a solved closed-loop mechanism: passive velocities and accelerations, then every body's motion.
+
+Differentiating Φ(q) = 0 along a motion, with the columns of Φ_q split into actuated (a)
+and passive (p) coordinates:
+
+    Φ_p q̇_p = −Φ_a q̇_a                    (Φ̇ = Φ_q q̇ = 0)
+    Φ_p q̈_p = −Φ_a q̈_a − b(q, q̇)         (Φ̈ = Φ_q q̈ + b = 0, b from the recursion at q̈ = 0)
+
+solved in the least-squares sense (Φ_p may have redundant rows, e.g. a planar loop
+cut by a revolute joint) after checking that Φ_p has full column rank.  The tree's
+recursion then gives every body's ω, v, α and classical a.
+
+>>> import numpy as np
+>>> from linkwork.loops import solve
+>>> from linkwork.mechanisms.parallel import slider_crank
+>>> sol = solve(slider_crank(1.0, 3.0), {"theta": 0.0})
+>>> mot = motion(sol, {"theta": 1.0})
+>>> round(float(mot.qd["s"]), 12) + 0.0       # at θ = 0 the slider is at rest
+0.0
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..errors import SingularityError
+from ..framemotion import FrameMotion
+from ..kinematics import Kinematics
+from ..points import point_kinematics
+from ..so3 import matvec
+from .errors import SingularityWarning
+from .singularities import classify_singularity
+
+__all__ = ["LoopMotion", "motion"]
+
+
+@dataclass(frozen=True, eq=False)
+class LoopMotion:
+    """Joint rates and the resulting motion of every body (``kinematics``, with ω, v, α, a).
+
+    ``qd_tree``/``qdd_tree`` (..., nq); ``qd``/``qdd`` map tree joint names (and driven
+    distances: l̇, l̈) to rates; :meth:`point` and :meth:`frame` give one point's or frame's
+    motion as a :class:`~linkwork.framemotion.FrameMotion`.
+    """
+
+    solution: object
+    qd_tree: np.ndarray
+    qdd_tree: np.ndarray | None
+    kinematics: Kinematics
+
+    @property
+    def qd(self):
+        return self.solution.model.named_rates(self.qd_tree)
+
+    @property
+    def qdd(self):
+        return self.solution.model.named_rates(self.qdd_tree)
+
+    def point(self, name: str, expressed_in: str = "world") -> FrameMotion:
+        """Position, velocity and classical acceleration (``.p``, ``.v``, ``.a``) of a named point or
+        body origin, with the body's orientation; ``.v``/``.a`` expressed in ``expressed_in``."""
+        f = self.solution.model.tree.frame(name)
+        return point_kinematics(self.kinematics, f.body, f.p_BF, expressed_in=expressed_in)
+
+    def frame(self, name: str) -> FrameMotion:
+        """The motion of a point frame, a body or a named point's frame (R_WB R_BF, see
+        ``Mechanism.add_point``): R_WF, p_WF, w_WF_W, v_WF_W, alpha_WF_W, a_WF_W (and the old
+        names ``Rd``, ``pd``, ``w_space``, …)."""
+        return self.solution.model.frame_motion(self.kinematics, name)
+
+
+def _check_rank(rep):
+    if np.any(rep.direct):
+        idx = tuple(np.argwhere(np.atleast_1d(rep.direct))[0]) if np.ndim(rep.direct) else ()
+        raise SingularityError(f"cannot solve Φ_p q̇_p = −Φ_a q̇_a at sample {idx}: {rep.describe(idx)}; "
+                               "the passive rates are not determined by the actuated rates")
+    if np.any(rep.inverse):
+        idx = tuple(np.argwhere(np.atleast_1d(rep.inverse))[0]) if np.ndim(rep.inverse) else ()
+        warnings.warn(f"configuration {idx} is at an {rep.describe(idx)}", SingularityWarning, stacklevel=3)
+
+
+def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e-8) -> LoopMotion:
+    """Passive rates and accelerations of a :class:`~linkwork.loops.LoopSolution`, then every body's
+    ω, v, α, a by the outward recursion (the module's equations).
+
+    ``qd``/``qdd`` map the actuated joints and driven distances to their rates (a driven
+    distance's column of Φ_a is ∂Φ/∂l = −2l).  A direct singularity (rank Φ_p < n_p) raises
+    :class:`~linkwork.errors.SingularityError` — the rates are not determined — and an inverse
+    one warns (:class:`~linkwork.loops.SingularityWarning`); nothing is divided through.
+
+    >>> from linkwork.loops import solve
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> sol = solve(four_bar(4.0, 1.0, 3.0, 3.5), {"theta2": 0.5})
+    >>> mot = motion(sol, {"theta2": 1.0}, {"theta2": 0.0})
+    >>> bool(abs(sol.model.phi_q(sol.q_tree) @ mot.qd_tree).max() < 1e-12)         # Φ_q q̇ = 0
+    True
+    """
+    lm = solution.model
+    q = solution.q_tree
+    qa_d = lm.actuated_values(qd, "qd")
+    batch = np.broadcast_shapes(q.shape[:-1], qa_d.shape[:-1])
+    q = np.broadcast_to(q, batch + q.shape[-1:])
+    _check_rank(classify_singularity(lm, q, tol))
+    J = lm.phi_q(q)
+    A, P = list(lm.actuated), list(lm.passive)
+    Jp_pinv = np.linalg.pinv(J[..., P])
+    qdt = np.zeros(batch + (lm.tree.nq,))
+    qdt[..., A] = np.broadcast_to(qa_d, batch + (len(A),))
+    qdt[..., P] = -matvec(Jp_pinv, matvec(J[..., A], qdt[..., A]))
+    qddt = None
+    if qdd is not None:
+        qa_dd = lm.actuated_values(qdd, "qdd")
+        b = lm.bias(q, qdt)
+        qddt = np.zeros(batch + (lm.tree.nq,))
+        qddt[..., A] = np.broadcast_to(qa_dd, batch + (len(A),))
+        qddt[..., P] = -matvec(Jp_pinv, matvec(J[..., A], qddt[..., A]) + b)
+    kin = lm.tree_kinematics(q, qdt, qddt)
+    sol = solution if solution.q_tree.shape == q.shape else dataclasses.replace(
+        solution, q_tree=q, residual=np.broadcast_to(solution.residual, batch),
+        iterations=np.broadcast_to(solution.iterations, batch), converged=np.broadcast_to(solution.converged, batch))
+    return LoopMotion(sol, qdt, qddt, kin)

@@ -1,0 +1,118 @@
+"""Singular configurations of a closed-loop mechanism, detected and named (never divided through).
+
+With the passive coordinates split into the output o and the internal rest i
+(Gosselin–Angeles), the rate equation Φ_q q̇ = 0 reads
+
+    Φ_a q̇_a + Φ_o q̇_o + Φ_i q̇_i = 0
+
+* **direct** (forward-kinematic, type II): rank Φ_p < n_p — the passive joints can
+  move with the actuators locked; Φ_p q̇_p = −Φ_a q̇_a does not fix q̇_p;
+* **inverse** (type I): rank [Φ_a Φ_i] < n_a + n_i — some actuator motion q̇_a ≠ 0
+  leaves the output still (a limit / dead point of the output).
+
+Ranks are counted from singular values relative to |Φ_q|_F (``tol``).
+
+>>> import numpy as np
+>>> from linkwork.mechanisms.parallel import four_bar
+>>> lm = four_bar(4.0, 1.0, 3.0, 3.5).compile()
+>>> rep = classify_singularity(lm, lm.guess_vector(None))
+>>> bool(rep.singular), rep.describe()
+(False, 'not singular')
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .mechanism import Mechanism, MechanismSpec
+
+__all__ = ["SingularityReport", "classify_singularity", "singular_values", "numerical_rank"]
+
+
+@dataclass(frozen=True, eq=False)
+class SingularityReport:
+    """Singularity classification per sample (batch shape ``...``), Gosselin–Angeles style.
+
+    ``direct``: rank Φ_p < n_p; ``inverse``: rank [Φ_a Φ_i] < n_a + n_i (with every
+    passive coordinate as output: rank Φ_a < n_a); ``rank_p``/``rank_a`` those ranks;
+    ``sigma_p``/``sigma_a`` the smallest singular values of Φ_p and [Φ_a Φ_i] relative to |Φ_q|.
+    """
+
+    direct: np.ndarray
+    inverse: np.ndarray
+    rank_p: np.ndarray
+    rank_a: np.ndarray
+    sigma_p: np.ndarray
+    sigma_a: np.ndarray
+
+    @property
+    def singular(self):
+        """Direct or inverse."""
+        return self.direct | self.inverse
+
+    def describe(self, index=()) -> str:
+        """What sample ``index`` is, in words."""
+        kinds = []
+        if np.asarray(self.direct)[index]:
+            kinds.append(f"direct (forward-kinematic) singularity: rank Φ_p = {np.asarray(self.rank_p)[index]}, "
+                         f"σ_min(Φ_p) = {np.asarray(self.sigma_p)[index]:.3g}")
+        if np.asarray(self.inverse)[index]:
+            kinds.append(f"inverse singularity: an actuator motion leaves the output still "
+                         f"(rank [Φ_a Φ_i] = {np.asarray(self.rank_a)[index]}, "
+                         f"σ_min = {np.asarray(self.sigma_a)[index]:.3g})")
+        return "; ".join(kinds) or "not singular"
+
+
+def singular_values(M) -> np.ndarray:
+    """Singular values (..., min(m, n)) of M (..., m, n), descending; empty for an empty matrix.
+
+    >>> singular_values(np.diag([3.0, 0.5])).tolist(), singular_values(np.zeros((2, 0))).shape
+    ([3.0, 0.5], (0,))
+    """
+    return np.linalg.svd(M, compute_uv=False) if M.shape[-1] and M.shape[-2] else np.zeros(M.shape[:-2] + (0,))
+
+
+def numerical_rank(s, ref, tol):
+    """The number of singular values s (..., k) above tol · max(ref, 1).
+
+    >>> int(numerical_rank(np.array([2.0, 1e-3, 1e-12]), np.array(2.0), 1e-8))
+    2
+    """
+    return np.sum(s > tol * np.maximum(ref, 1.0)[..., None], axis=-1)
+
+
+def classify_singularity(lm_or_mech, q, tol: float = 1e-8, output: Sequence[str] | None = None) -> SingularityReport:
+    """Classify q (..., nq) as direct and/or inverse singular from SVDs of Φ_p and [Φ_a Φ_i].
+
+    ``output``: names of the passive coordinates that are the output (default: the
+    mechanism's ``output_coords``, else all passive coordinates).
+
+    >>> import numpy as np
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> lm = four_bar(4.5, 1.0, 2.0, 2.0).compile()          # B, C, D in line at this crank angle:
+    >>> th2 = np.arccos((1.0 + 4.5 ** 2 - 16.0) / 9.0)       # a direct (type II) singularity
+    >>> B = np.array([np.cos(th2), np.sin(th2)]); C = (B + [4.5, 0.0]) / 2
+    >>> q = np.array([th2, np.arctan2(*(C - B)[::-1]) - th2, np.arctan2(*(C - [4.5, 0.0])[::-1])])
+    >>> rep = classify_singularity(lm, q)
+    >>> bool(rep.direct), bool(rep.inverse)
+    (True, False)
+    """
+    lm = lm_or_mech.compile() if isinstance(lm_or_mech, (Mechanism, MechanismSpec)) else lm_or_mech
+    out = output if output is not None else lm.mechanism.output_coords
+    out_cols = list(lm.passive) if out is None else [lm.q_names.index(n) for n in out]
+    internal = [c for c in lm.passive if c not in out_cols]
+    J = lm.phi_q(np.asarray(q, dtype=float))
+    ref = np.sqrt(np.sum(J * J, axis=(-1, -2)))
+    Jp, Ja = J[..., list(lm.passive)], J[..., list(lm.actuated) + internal]
+    sp_, sa = singular_values(Jp), singular_values(Ja)
+    rp, ra = numerical_rank(sp_, ref, tol), numerical_rank(sa, ref, tol)
+
+    def smin(s):
+        return s[..., -1] / np.maximum(ref, 1e-300) if s.shape[-1] else np.full(s.shape[:-1], np.inf)
+
+    # with no passive output (a tree, or every coordinate actuated) no actuator motion can leave an output still
+    inverse = (ra < Ja.shape[-1]) & bool(out_cols)
+    return SingularityReport(rp < len(lm.passive), inverse, rp, ra, smin(sp_), smin(sa))

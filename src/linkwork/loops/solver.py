@@ -1,0 +1,473 @@
+"""Solving the loop-closure equations: Levenberg–Marquardt, solve, assembly modes, path following, mobility.
+
+**Levenberg–Marquardt** (:func:`levenberg_marquardt`), per sample, with J = Φ_q[..., cols]
+and D = diag(JᵀJ) + ε:
+
+    (JᵀJ + μ D) Δ = −Jᵀ Φ,     trial q + Δ accepted if |Φ|² falls (μ ← μ/3), else μ ← 8μ
+
+(μ in [1e-12, 1e12]).  Each sample keeps its own μ and iteration count and leaves the
+working set when |Φ|∞ ≤ tol; the batch runs in blocks of :data:`BLOCK` configurations
+(by the engines' batch driver, on every core from :data:`PARALLEL_MIN`), each block one
+engine evaluation per iteration.  The solver is the compiled iteration
+(:mod:`linkwork.loops.kernels`: the compiled engine's poses and body Jacobians, then the
+closure rows, the acceptance and the next step per sample in one kernel).  This module's
+NumPy version of the same iteration, on batched arrays with Φ and Φ_q of the reference
+engine, is the reference (``fast=False``, symbolic or complex models, no Numba) and the
+tests' oracle: the same iterates to rounding.  A sample's iterates do not depend on its
+block, its batch or the threads.
+
+:func:`solve` runs it in the passive coordinates from a guess (the guess selects the
+assembly mode), :func:`assembly_modes` from many seeded random starts (deduplicated by
+the bodies' poses), :func:`follow` step by step along a path of actuated values, and
+:func:`rank_mobility` in all coordinates (to count n_q − rank Φ_q at an assembled
+configuration).
+
+>>> import numpy as np
+>>> from linkwork.mechanisms.parallel import four_bar
+>>> sol = solve(four_bar(ground=4.0, crank=1.0, coupler=3.0, rocker=3.5), {"theta2": np.pi / 3})
+>>> bool(sol.converged), float(sol.residual) < 1e-12
+(True, True)
+>>> len(assembly_modes(four_bar(4.0, 1.0, 3.0, 3.5), {"theta2": 0.9}, n_starts=40))    # the two circle crossings
+2
+"""
+
+from __future__ import annotations
+
+import warnings
+import weakref
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ConvergenceError, InputError
+from ..engines.driver import run_chunks
+from .errors import NoAssemblyError, SingularityWarning
+from .kernels import compiled_solve_block, prepare
+from .loopmodel import LoopModel, known_inputs_text, use_compiled
+from .mechanism import Mechanism, MechanismSpec
+from .results import LoopSolution
+
+__all__ = ["levenberg_marquardt", "solve", "assembly_modes", "follow", "canonical", "rank_mobility", "assemble",
+           "actuation_mobility", "resolve_actuated", "BLOCK", "PARALLEL_MIN"]
+
+#: configurations per block of the solver (a block's working arrays stay in cache)
+BLOCK = 1024
+#: batches from this size are solved block by block on every core (the engines' default threads)
+PARALLEL_MIN = 4096
+
+_MOBILITY: "weakref.WeakKeyDictionary[LoopModel, int]" = weakref.WeakKeyDictionary()
+
+
+# ----------------------------------------------------------------------------- Levenberg–Marquardt
+def _inf_norm(F):
+    return np.abs(F).max(axis=-1, initial=0.0)
+
+
+def _damped_step(F, J, ss, mu):
+    """(Δ, stationarity) of one LM step per sample: (JᵀJ + μ D) Δ = −JᵀΦ, D = diag(JᵀJ) + 1e-12, and
+    |JᵀΦ| / √(tr(JᵀJ) |Φ|²) (the cosine between Φ and the range of J: 0 at a least-squares minimum).
+    A singular or non-finite system gives Δ = 0 (the trial is then rejected and μ grows)."""
+    Jt = np.swapaxes(J, -1, -2)
+    g = (Jt @ F[..., None])[..., 0]
+    H = Jt @ J
+    d = np.diagonal(H, axis1=-2, axis2=-1)
+    grad = np.sqrt(np.sum(g * g, -1)) / np.maximum(1e-300, np.sqrt(np.sum(d, -1) * ss))
+    n = H.shape[-1]
+    H[..., np.arange(n), np.arange(n)] += mu[:, None] * (d + 1e-12)
+    try:
+        step = np.linalg.solve(H, -g[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        step = np.zeros_like(g)
+        for k in range(len(g)):
+            try:
+                step[k] = np.linalg.solve(H[k], -g[k])
+            except np.linalg.LinAlgError:
+                pass
+    return np.where(np.isfinite(step), step, 0.0), grad
+
+
+class _Block:
+    """The reference iteration's state of the still-active samples of one block (``idx``: their numbers)."""
+
+    def __init__(self, lm, q, idx, cols):
+        self.lm, self.cols = lm, cols
+        self.idx, self.q = idx, q
+        self.F, self.J = self.evaluate(q)
+        self.ss = np.sum(self.F * self.F, -1)
+        self.r = _inf_norm(self.F)
+        self.mu = np.full(len(idx), 1e-6)
+        self.it = np.zeros(len(idx), dtype=np.int64)
+        self.grad = np.full(len(idx), np.inf)
+
+    def evaluate(self, q):
+        return self.lm.closure(q, self.cols, fast=False)
+
+    def keep(self, mask):
+        for name in ("idx", "q", "F", "J", "ss", "r", "mu", "it", "grad"):
+            setattr(self, name, getattr(self, name)[mask])
+
+    def iterate(self):
+        """One trial per sample: the damped step, Φ and Φ_q at q + Δ, accept or reject, update μ."""
+        step, self.grad = _damped_step(self.F, self.J, self.ss, self.mu)
+        qt = self.q.copy()
+        qt[:, self.cols] += step
+        Ft, Jt = self.evaluate(qt)
+        sst = np.sum(Ft * Ft, -1)
+        acc = sst < self.ss
+        self.it += 1
+        self.mu = np.clip(np.where(acc, self.mu / 3.0, self.mu * 8.0), 1e-12, 1e12)
+        self.q[acc], self.F[acc], self.J[acc] = qt[acc], Ft[acc], Jt[acc]
+        self.ss[acc], self.r[acc] = sst[acc], _inf_norm(Ft[acc])
+
+
+def _reference_solve_block(lm, qf, out, lo, hi, cols, tol, max_iter):
+    """The reference Levenberg–Marquardt on the configurations lo..hi of qf (written back in place,
+    with ``out`` = (|Φ|∞, iterations, stationarity)): NumPy on the block's arrays, Φ and Φ_q by the
+    reference engine (:meth:`LoopModel.closure` with fast=False)."""
+    r_out, it_out, grad_out = out
+    b = _Block(lm, qf[lo:hi].copy(), np.arange(lo, hi), cols)
+
+    def leave(mask):
+        i = b.idx[mask]
+        qf[i], r_out[i], it_out[i], grad_out[i] = b.q[mask], b.r[mask], b.it[mask], b.grad[mask]
+
+    for _ in range(max_iter):
+        done = b.r <= tol
+        if not cols:
+            break
+        if done.any():                          # the converged leave the working set
+            leave(done)
+            b.keep(~done)
+            if not len(b.idx):
+                break
+        b.iterate()
+    leave(np.ones(len(b.idx), dtype=bool))
+
+
+def _over_blocks(n: int, task, parallel: bool) -> None:
+    """task(lo, hi) over [0, n) in blocks of :data:`BLOCK` by the engines' batch driver, on every core
+    from :data:`PARALLEL_MIN` configurations when ``parallel`` (the compiled blocks release the GIL)."""
+    threads = None if parallel and n >= PARALLEL_MIN else 1
+    run_chunks(n, BLOCK, threads, lambda lo, hi: task(lo, hi) or 0.0)
+
+
+def levenberg_marquardt(lm: LoopModel, q0, cols: Sequence[int], tol: float = 1e-12, max_iter: int = 60,
+                        fast: bool | None = None):
+    """Batched Levenberg–Marquardt on the coordinates ``cols`` of q (the others stay fixed).
+
+        (JᵀJ + μ D) Δ = −Jᵀ Φ,   J = Φ_q[..., cols],   D = diag(JᵀJ) + ε
+
+    from q0 (..., nq), at most ``max_iter`` trials per sample.  Returns (q, |Φ|∞, iterations,
+    converged, stalled) with stalled = |JᵀΦ| ≪ |J| |Φ| at |Φ|∞ > tol: a least-squares local
+    minimum, i.e. no assembly from this start.  ``fast``: None (default) runs the compiled
+    iteration where it applies (a numeric model, Numba), False the NumPy reference on the
+    reference engine, True requires the compiled one — the same iterates to rounding.
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> lm = four_bar(4.0, 1.0, 3.0, 3.5).compile()
+    >>> q, r, it, conv, stalled = levenberg_marquardt(lm, lm.guess_vector(None), lm.passive)
+    >>> bool(conv), bool(r <= 1e-12), bool(stalled)
+    (True, True, False)
+    """
+    cols = [int(c) for c in cols]
+    q = np.array(q0, dtype=float, copy=True)
+    batch, nq = q.shape[:-1], q.shape[-1]
+    compiled = use_compiled(lm, fast, q)
+    qf = q.reshape(-1, nq)
+    N = qf.shape[0]
+    out = (np.zeros(N), np.zeros(N, dtype=int), np.full(N, np.inf))
+    if compiled:
+        prepare(lm, cols)
+    block = compiled_solve_block if compiled else _reference_solve_block
+    _over_blocks(N, lambda lo, hi: block(lm, qf, out, lo, hi, cols, tol, max_iter), compiled)
+    r, it, grad = (x.reshape(batch) for x in out)
+    conv = r <= tol
+    stalled = ~conv & (grad < 1e-6)
+    if not batch:                     # one configuration: NumPy scalars
+        return q, r[()], it[()], conv[()], stalled[()]
+    return q, r, it, conv, stalled
+
+
+# ----------------------------------------------------------------------------- mobility
+def assemble(lm: LoopModel, q=None, seed: int = 0):
+    """(q, True): a configuration with Φ(q) = 0 near ``q`` (default: home) by Levenberg–Marquardt in all
+    coordinates — from q, else the best of 16 seeded perturbed starts; (q, False) if none closes.
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> lm = four_bar(4.0, 1.0, 3.0, 3.5).compile()
+    >>> q, ok = assemble(lm)
+    >>> ok, bool(abs(lm.phi(q)).max() < 1e-10)
+    (True, True)
+    """
+    q0 = lm.guess_vector(None) if q is None else np.asarray(q, dtype=float)
+    q0 = q0.reshape(-1, lm.tree.nq)[:1]
+    allc = list(range(lm.tree.nq))
+    qs, r, *_ = levenberg_marquardt(lm, q0, allc, 1e-11, 80)
+    if r[0] <= 1e-11:
+        return qs[0], True
+    rng = np.random.default_rng(seed)
+    starts = np.repeat(q0, 16, 0) + 0.3 * rng.normal(size=(16, lm.tree.nq))
+    qs, r, *_ = levenberg_marquardt(lm, starts, allc, 1e-11, 80)
+    k = int(np.argmin(r))
+    return (qs[k], True) if r[k] <= 1e-11 else (q0[0], False)
+
+
+def rank_mobility(lm: LoopModel, q=None, tol: float = 1e-8):
+    """(n_q − rank Φ_q, rank, q, assembled) at an assembled configuration near ``q`` (default: home).
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> rank_mobility(four_bar(4.0, 1.0, 3.0, 3.5).compile())[:2]      # 5 rows, rank 2: mobility 1
+    (1, 2)
+    """
+    qa, ok = assemble(lm, q)
+    if lm.n_constraints == 0:
+        return lm.tree.nq, 0, qa, ok
+    s = np.linalg.svd(lm.phi_q(qa), compute_uv=False)
+    rank = int(np.sum(s > tol * max(1.0, s[0])))
+    return lm.tree.nq - rank, rank, qa, ok
+
+
+def actuation_mobility(lm: LoopModel) -> int:
+    """:func:`rank_mobility` at home, memoised per compiled model (how many inputs ``solve`` needs).
+
+    >>> from linkwork.mechanisms.parallel import three_rps
+    >>> actuation_mobility(three_rps(0.7, 1.0).compile())
+    3
+    """
+    m = _MOBILITY.get(lm)
+    if m is None:
+        m = _MOBILITY[lm] = rank_mobility(lm)[0]
+    return m
+
+
+def resolve_actuated(mechanism, actuated: Mapping) -> LoopModel:
+    """The compiled model for the actuated names (the declared set, or the mapping's keys), checked
+    against the mobility (InputError: unknown names, too many or too few inputs).
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> resolve_actuated(four_bar(4.0, 1.0, 3.0, 3.5), {"theta2": 0.1}).actuated_names
+    ('theta2',)
+    """
+    if not isinstance(mechanism, (Mechanism, MechanismSpec)):
+        raise InputError(f"expected a Mechanism, got {type(mechanism).__name__}")
+    if not isinstance(actuated, Mapping):
+        raise InputError(f"actuated must map joint names to values, got {type(actuated).__name__}")
+    known = [j.name for j in mechanism.joints] + list(mechanism.driven_distances)
+    unknown = [k for k in actuated if k not in known]
+    if unknown:
+        raise InputError(f"actuated: unknown joint(s) {unknown}; {known_inputs_text(mechanism)}")
+    names = mechanism.actuated or tuple(actuated)
+    lm = mechanism.compile(names)
+    mob = actuation_mobility(lm)
+    if len(names) != mob:
+        word = "too many" if len(names) > mob else "too few"
+        raise InputError(f"{word} actuated joints: {list(names)} are {len(names)}, but the mechanism's mobility "
+                         f"(nq − rank Φ_q at an assembled configuration) is {mob}")
+    return lm
+
+
+# ----------------------------------------------------------------------------- solve
+def _failure(lm, qa, r, it, conv, stalled, tol):
+    """The NoAssemblyError / ConvergenceError of the first failed sample, naming its residual."""
+    bad = np.argwhere(~np.atleast_1d(conv))
+    idx = tuple(bad[0]) if np.ndim(conv) else ()
+    r0 = float(np.asarray(r)[idx])
+    vals = {k: float(np.asarray(qa)[idx + (i,)]) for i, k in enumerate(lm.actuated_names)}
+    where = f" (sample {idx}, {int(np.sum(~conv))} of {np.size(conv)} failed)" if np.ndim(conv) else ""
+    if np.asarray(stalled)[idx]:
+        return NoAssemblyError(f"no assembly for actuated values {vals}{where}: the loop-closure residual "
+                               f"stalls at |Φ|∞ = {r0:.3g} > tol {tol:g} at a least-squares minimum "
+                               "(the loops cannot close from this guess; assembly_modes searches many starts)")
+    return ConvergenceError(f"loop-closure solve did not converge for actuated values {vals}{where}: "
+                            f"|Φ|∞ = {r0:.3g} after {int(np.asarray(it)[idx])} iterations (tol {tol:g})")
+
+
+def solve(mechanism, actuated: Mapping, guess=None, *, tol: float = 1e-12, max_iter: int = 60,
+          raise_on_failure: bool = True, fast: bool | None = None) -> LoopSolution:
+    """Solve Φ(q_a, q_p) = 0 for the passive coordinates, batched over the actuated values.
+
+    ``actuated`` maps each actuated joint (or driven distance) to a value or an array
+    (a batch, shapes broadcast); ``guess`` is None (the mechanism's ``home``), a mapping
+    of joint names, a previous :class:`~linkwork.loops.LoopSolution` or a full coordinate
+    array; it selects the assembly mode — a previous solution of nearby inputs (a warm
+    start along a trajectory) typically converges in 2 iterations.  Damped Newton
+    (:func:`levenberg_marquardt`) per sample:
+
+        (Φ_pᵀ Φ_p + μ D) Δq_p = −Φ_pᵀ Φ
+
+    Each sample converges on its own (its μ, its iteration count) and leaves the batch
+    when |Φ|∞ ≤ ``tol``.  ``fast``: None (default) evaluates Φ and Φ_q with the compiled
+    engine when the mechanism is numeric and Numba is installed, False with the NumPy
+    reference (the same iterates to rounding), True requires the compiled engine.
+
+    Returns a :class:`~linkwork.loops.LoopSolution` with ``residual``, ``iterations`` and
+    ``converged`` per sample.  A sample that fails raises :class:`NoAssemblyError` (the
+    residual stalled at a least-squares minimum > 0: no assembly from this start) or
+    :class:`~linkwork.errors.ConvergenceError`, both naming the residual — unless
+    ``raise_on_failure=False``.
+
+    >>> import numpy as np
+    >>> from linkwork.mechanisms.parallel import slider_crank
+    >>> sol = solve(slider_crank(1.0, 3.0), {"theta": np.array([0.0, np.pi / 2])})     # a batch of two
+    >>> sol.q["s"].round(9).tolist()                                     # r cos θ + √(l² − r² sin² θ)
+    [4.0, 2.828427125]
+    """
+    lm = resolve_actuated(mechanism, actuated)
+    qa = lm.actuated_values(actuated, "actuated")
+    g = lm.guess_vector(guess)
+    batch = np.broadcast_shapes(qa.shape[:-1], g.shape[:-1])
+    q0 = np.array(np.broadcast_to(g, batch + (lm.tree.nq,)), dtype=float)
+    q0[..., list(lm.actuated)] = np.broadcast_to(qa, batch + (len(lm.actuated),))
+    q, r, it, conv, stalled = levenberg_marquardt(lm, q0, lm.passive, tol, max_iter, fast)
+    if raise_on_failure and not np.all(conv):
+        raise _failure(lm, qa, r, it, conv, stalled, tol)
+    return LoopSolution(lm, q, r, it, conv)
+
+
+def _wrap(x):
+    return (x + np.pi) % (2 * np.pi) - np.pi
+
+
+def _config_key(q: np.ndarray, lm: LoopModel) -> np.ndarray:
+    """Every body's pose (positions over the length scale) as one vector per configuration."""
+    kin = lm.tree_kinematics(q)
+    return np.concatenate([kin.p_WB.reshape(kin.p_WB.shape[:-2] + (-1,)) / lm.scale,
+                           kin.R_WB.reshape(kin.R_WB.shape[:-3] + (-1,))], -1)
+
+
+def canonical(lm: LoopModel, q: np.ndarray) -> np.ndarray:
+    """Revolute coordinates wrapped to (−π, π], |b| ≤ π/2 for x-y-z spherical joints, |l| for driven
+    distances (only l² enters Φ: ±l is one configuration).
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> lm = four_bar(4.0, 1.0, 3.0, 3.5).compile()
+    >>> canonical(lm, np.array([7.0, -4.0, 3.0])).round(6).tolist()        # angles wrapped to (−π, π]
+    [0.716815, 2.283185, 3.0]
+    """
+    q = np.array(q, dtype=float, copy=True)
+    for j in lm.tree_joints:
+        if j.type == "spherical":
+            c = [lm.q_names.index(n) for n in j.coord_names]
+            b = _wrap(q[..., c[1]])
+            flip = np.abs(b) > np.pi / 2
+            q[..., c[0]] = np.where(flip, q[..., c[0]] + np.pi, q[..., c[0]])
+            q[..., c[1]] = np.where(flip, np.pi - b, b)
+            q[..., c[2]] = np.where(flip, q[..., c[2]] + np.pi, q[..., c[2]])
+    for i, k in enumerate(lm.coordinate_kinds()):
+        if k == "R":
+            q[..., i] = _wrap(q[..., i])
+    for d in lm.lengths:
+        i = lm.q_names.index(d)
+        q[..., i] = np.abs(q[..., i])
+    return q
+
+
+def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: int = 0,
+                   tol: float = 1e-12, max_iter: int = 80) -> list:
+    """All real assembly modes found for one set of actuated values (a list of LoopSolution).
+
+    ``n_starts`` seeded random passive starts are solved in one batch; converged
+    ones are deduplicated by the pose of every body (so two coordinate
+    representations of one configuration count once), verified by residual, put
+    in canonical coordinates (angles in (−π, π]) and sorted — the same seed gives
+    the same list.  Raises :class:`NoAssemblyError` if no start closes the loops.
+    (Multistart: a fast way to *some* modes, never a proof that all were found.)
+
+    >>> from linkwork.mechanisms.parallel import slider_crank
+    >>> modes = assembly_modes(slider_crank(1.0, 3.0), {"theta": 0.0}, n_starts=20)
+    >>> sorted(round(float(s.q["s"]), 9) for s in modes)                      # the slider right or left
+    [-2.0, 4.0]
+    """
+    lm = resolve_actuated(mechanism, actuated)
+    qa = lm.actuated_values(actuated, "actuated")
+    if qa.ndim != 1:
+        raise InputError("assembly_modes takes one set of actuated values (scalars), not a batch")
+    rng = np.random.default_rng(seed)
+    q0 = np.zeros((n_starts, lm.tree.nq))
+    q0[:, list(lm.passive)] = lm.random_passive(rng, (n_starts,))
+    q0[:, list(lm.actuated)] = qa
+    q, r, it, conv, _ = levenberg_marquardt(lm, q0, lm.passive, tol, max_iter)
+    if not np.any(conv):
+        raise NoAssemblyError(f"no assembly mode for actuated values {dict(zip(lm.actuated_names, qa.tolist()))}: "
+                              f"none of {n_starts} seeded starts closes the loops (smallest |Φ|∞ = {r.min():.3g})")
+    q = canonical(lm, q[conv])
+    keys = _config_key(q, lm)
+    modes: list[int] = []
+    for i in np.lexsort(np.round(q, 6).T[::-1]):
+        if all(np.abs(keys[i] - keys[m]).max() > 1e-6 for m in modes):
+            modes.append(i)
+    qm, r, it, conv, _ = levenberg_marquardt(lm, q[modes], lm.passive, tol, 5)      # polish and verify
+    return [LoopSolution(lm, qm[k], r[k], it[k], conv[k]) for k in range(len(modes)) if conv[k]]
+
+
+# ----------------------------------------------------------------------------- follow
+def _follow_check(lm, q, out_q, state, k, sing_tol, jump, fast):
+    """The reason to stop at step k (a singularity, a branch point, a jump), or None; updates ``state``."""
+    pas = list(lm.passive)
+    Jp = lm.phi_q(q, pas, fast=fast)
+    if state.get("U0") is None:
+        state["U0"] = np.linalg.svd(Jp)[0][:, :len(pas)]
+    s = np.linalg.svd(Jp, compute_uv=False)
+    smin = s[-1] / max(s[0], 1e-300) if s.size else np.inf
+    sign = np.sign(np.linalg.det(state["U0"].T @ Jp)) if pas else 1.0
+    if smin < sing_tol:
+        return f"singularity at step {k}: σ_min(Φ_p)/σ_max = {smin:.3g}"
+    if state.get("sign") is not None and sign != state["sign"]:
+        return f"the path crosses a singularity (branch point) between steps {k - 1} and {k}: det Φ_p changes sign"
+    if len(out_q) >= 2:
+        d_now = np.abs(q[pas] - out_q[-1][pas]).max()
+        d_before = np.abs(out_q[-1][pas] - out_q[-2][pas]).max()
+        if d_now > jump * max(d_before, 1e-9):
+            return f"jump in the passive coordinates at step {k} ({d_now:.3g} vs {d_before:.3g}): a branch switch"
+    state["sign"] = sign
+    return None
+
+
+def follow(mechanism, path: Mapping, guess=None, *, tol: float = 1e-12, sing_tol: float = 1e-6,
+           jump: float = 5.0, fast: bool | None = None) -> LoopSolution:
+    """Follow one assembly mode along a path of actuated values (arrays of shape (T,)).
+
+    Each step starts from the previous solution extrapolated linearly.  The walk
+    stops with a :class:`~linkwork.loops.SingularityWarning` — and returns the steps before
+    it, ``stopped_at`` their count — where Φ_p becomes singular (σ_min below ``sing_tol``),
+    where the sign of det(U₀ᵀ Φ_p) flips (the path crossed a singularity or branch point
+    between two steps), where the step in q_p is ``jump`` times larger than the previous one
+    (a branch switch), or where no assembly is found (the path left the workspace).
+    ``fast`` as in :func:`solve`.  (One step at a time, with an SVD per step; for many
+    samples of a smooth path, :func:`solve` with the previous samples' solutions as the
+    guess is the batched warm start.)
+
+    >>> import numpy as np
+    >>> from linkwork.mechanisms.parallel import slider_crank
+    >>> sol = follow(slider_crank(1.0, 3.0), {"theta": np.linspace(0.0, np.pi, 7)})
+    >>> sol.stopped_at, sol.q["s"][[0, -1]].round(12).tolist()
+    (None, [4.0, 2.0])
+    """
+    lm = resolve_actuated(mechanism, path)
+    qa = lm.actuated_values(path, "path")
+    if qa.ndim != 2:
+        raise InputError("follow takes a path: arrays of shape (T,) for every actuated joint")
+    q_prev = lm.guess_vector(guess)
+    if q_prev.ndim != 1:
+        q_prev = q_prev.reshape(-1, lm.tree.nq)[0]
+    out_q, out_r, out_it, state, reason = [], [], [], {}, None
+    for k in range(qa.shape[0]):
+        q0 = out_q[-1] + (out_q[-1] - out_q[-2]) if len(out_q) >= 2 else (out_q[-1] if out_q else q_prev).copy()
+        q0[list(lm.actuated)] = qa[k]
+        q, r, it, conv, _ = levenberg_marquardt(lm, q0, lm.passive, tol, 60, fast)
+        if not conv:
+            reason = (f"no assembly at step {k} (|Φ|∞ = {r:.3g}): the path leaves the workspace, "
+                      "typically just past a singularity")
+            break
+        reason = _follow_check(lm, q, out_q, state, k, sing_tol, jump, fast)
+        if reason is not None:
+            break
+        out_q.append(q)
+        out_r.append(r)
+        out_it.append(it)
+    if reason is not None:
+        warnings.warn(f"follow stopped: {reason}; returning the {len(out_q)} steps before it", SingularityWarning,
+                      stacklevel=2)
+    qs = np.array(out_q).reshape(-1, lm.tree.nq)
+    return LoopSolution(lm, qs, np.array(out_r, dtype=float), np.array(out_it, dtype=int),
+                        np.ones(len(out_q), dtype=bool), None if reason is None else len(out_q))
