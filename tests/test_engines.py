@@ -238,3 +238,19 @@ def test_one_set_of_printers():
     f = symbolic.lambdify(x, 1 / x + sp.Float(0.1))
     assert f(np.array([4.0])).tolist() == [0.35]
     assert printers.MathCode().doprint(sp.Float(0.1) * x) == "0.1*x"
+
+
+def test_jacobian_target_tables_are_memoised_per_model_and_keyed_on_their_values():
+    from linkwork.engines import layout
+
+    m = lw.mechanisms.puma560()
+    spec = [(3, (0.1, 0.2, 0.3)), "link6"]
+    first = layout.target_tables(m, spec, "world")
+    assert layout.target_tables(m, [(3, np.array([0.1, 0.2, 0.3])), "link6"], "world") is first
+    fresh = layout.make_target_tables(m, spec, "world")
+    assert all(np.array_equal(a, b) for a, b in zip(first, fresh))
+    moved = layout.target_tables(m, [(3, (0.1, 0.2, 0.4)), "link6"], "world")
+    assert moved is not first and moved[1][0, 2] == 0.4
+    local = layout.target_tables(m, spec, "body")
+    assert local is not first and not np.array_equal(local[0], first[0])
+    assert layout.target_tables(lw.mechanisms.puma560(), spec, "world") is not first     # another model

@@ -23,7 +23,7 @@ array([-2.,  1.,  0.])
 
 from __future__ import annotations
 
-from .engines.driver import CHUNK, default_threads, thread_pool
+from .engines.driver import CHUNK, default_threads
 from .engines.generic import generic_jacobian, generic_kinematics
 
 __all__ = ["fast_kinematics", "fast_jacobian", "default_threads", "CHUNK"]
@@ -32,4 +32,3 @@ __all__ = ["fast_kinematics", "fast_jacobian", "default_threads", "CHUNK"]
 fast_kinematics = generic_kinematics
 #: the generic engine's Jacobian (alias of :func:`linkwork.engines.generic.generic_jacobian`)
 fast_jacobian = generic_jacobian
-_pool = thread_pool             # linkwork.loops' name for the engines' pool, until it imports engines.driver.thread_pool

@@ -40,7 +40,7 @@ from ..kinematics import BodyConstants, body_constants
 from ..model import Model
 
 __all__ = ["BODY_COLUMNS", "CONSTANT_SHAPES", "LAYOUT", "WIDTH", "TARGET_COLUMNS", "CASES", "CASE_INDEX",
-           "LEVELS", "BodyTables", "body_tables", "target_tables"]
+           "LEVELS", "BodyTables", "body_tables", "target_tables", "make_target_tables"]
 
 #: columns of the ``bodies`` table
 BODY_COLUMNS = ("parent", "case", "q_col")
@@ -117,7 +117,47 @@ def body_tables(model: Model) -> BodyTables:
     return got
 
 
+_TARGETS: "weakref.WeakKeyDictionary[Model, dict]" = weakref.WeakKeyDictionary()
+_TARGETS_PER_MODEL = 64
+
+
+def _spec_key(spec, frame):
+    """A hashable key for Jacobian targets (None when some item is not plain names/indices/numbers)."""
+    items = []
+    for s in spec:
+        if isinstance(s, tuple) and len(s) == 2:
+            body, point = s
+            if point is not None and not isinstance(point, str):
+                a = np.asarray(point)
+                if a.dtype.kind not in "if" or a.shape != (3,):
+                    return None
+                point = tuple(float(x) for x in a)
+            s = (body, point)
+        if not isinstance(s, (str, int, np.integer, tuple)):
+            return None
+        items.append(s)
+    return tuple(items), frame
+
+
 def target_tables(model: Model, spec, frame: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`make_target_tables`, memoised per model (a loop solver asks for the same targets every call).
+
+    The tables are read by the kernels, never written."""
+    key = _spec_key(spec, frame)
+    if key is None:
+        return make_target_tables(model, spec, frame)
+    memo = _TARGETS.setdefault(model, {})
+    try:
+        return memo[key]
+    except (KeyError, TypeError):
+        pass
+    got = make_target_tables(model, spec, frame)
+    if len(memo) < _TARGETS_PER_MODEL:
+        memo[key] = got
+    return got
+
+
+def make_target_tables(model: Model, spec, frame: str) -> tuple[np.ndarray, np.ndarray]:
     """(targets, points) for Jacobian targets ``spec``: bodies (name or index), named frames (their
     origin) or (body, point) pairs; ``frame`` "world" or "body" (see the module docstring).
 
