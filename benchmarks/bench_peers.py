@@ -11,7 +11,7 @@ lw.fast 1 thr      the same on one thread
 lw.fast out=       the same writing into the arrays of a previous result (no allocation)
 lw.compiled        ``lw.compile_kinematics(model)(q, …)``: a kernel generated for the robot (UR5 only: ~90 s
                    to compile for Talos); ``out=``: into a previous result (N = 1: ``into``, the lean entry)
-lw.kinematics      the reference NumPy recursion (``lw.kinematics`` / ``lw.jacobian``), batched
+lw.kinematics      the reference NumPy recursion (``lw.kinematics`` / ``lw.jacobian`` with engine="numpy"), batched
 pin loop           Pinocchio called once per configuration from a Python loop:
                    pose ``framesForwardKinematics``; vel ``forwardKinematics(q, v)``;
                    acc ``forwardKinematics(q, v, a)``; jac ``computeFrameJacobian`` (EE, LOCAL_WORLD_ALIGNED)
@@ -193,10 +193,10 @@ def lw_compiled(robot: Robot, reuse=False):
 def lw_ref(robot: Robot):
     m, ee = robot.model, robot.ee
     return {
-        "pose": lambda q, qd, qdd: (lambda: lw.kinematics(m, q)),
-        "vel": lambda q, qd, qdd: (lambda: lw.kinematics(m, q, qd)),
-        "acc": lambda q, qd, qdd: (lambda: lw.kinematics(m, q, qd, qdd)),
-        "jac": lambda q, qd, qdd: (lambda: lw.jacobian(m, q, ee)),
+        "pose": lambda q, qd, qdd: (lambda: lw.kinematics(m, q, engine="numpy")),
+        "vel": lambda q, qd, qdd: (lambda: lw.kinematics(m, q, qd, engine="numpy")),
+        "acc": lambda q, qd, qdd: (lambda: lw.kinematics(m, q, qd, qdd, engine="numpy")),
+        "jac": lambda q, qd, qdd: (lambda: lw.jacobian(m, q, ee, engine="numpy")),
     }
 
 
@@ -442,7 +442,7 @@ def memory_study(robot, n=100_000, seed=1):
     result_mb = n * m.n_bodies * (9 + 15) * 8 / 1e6
     out = {}
     for name, fn in (("lw.fast", lambda: fast_kinematics(m, q, qd, qdd)),
-                     ("lw.kinematics", lambda: lw.kinematics(m, q, qd, qdd))):
+                     ("lw.kinematics", lambda: lw.kinematics(m, q, qd, qdd, engine="numpy"))):
         fn()
         tracemalloc.start()
         kin = fn()

@@ -6,7 +6,7 @@ import sympy as sp
 
 import linkwork as lw
 from linkwork.errors import ModelError
-from linkwork.joints import (COMPOSITE, JOINTS, PRIMITIVE, URDF_JOINT_TYPES, joint_rates, joint_transform,
+from linkwork.joints import (COMPOSITE, CUT_ROW_GROUPS, JOINTS, PRIMITIVE, URDF_JOINT_TYPES, joint_rates, joint_transform,
                              joint_type, rodrigues_constants)
 from linkwork.kinematics import BodyState, body_constants, body_step
 from linkwork.so3 import rot_axis, rpy_to_R, vee
@@ -33,7 +33,17 @@ def test_every_spelling_resolves_to_its_row_and_rows_are_consistent():
         else:
             assert j.code >= 0 and len(j.parts) == j.dof
     assert set(PRIMITIVE) | set(COMPOSITE) == set(JOINTS)
+    assert {g for j in JOINTS.values() for g in j.cut} == set(CUT_ROW_GROUPS)     # every row group is used
     assert URDF_JOINT_TYPES == {"revolute": "R", "continuous": "R", "prismatic": "P", "fixed": "fixed"}
+
+
+def test_cut_rows_follow_the_table_for_every_joint_type():
+    from linkwork.loops.closure import cut_rows
+
+    for name, j in JOINTS.items():
+        m = lw.Mechanism().add_joint("j", name, "ground", "b")
+        rows = cut_rows(m.joint("j"), 0, 1)
+        assert len(rows) == j.cut_rows == 6 - j.dof
 
 
 def test_unknown_or_disallowed_joint_types_are_named():

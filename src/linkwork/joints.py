@@ -48,7 +48,7 @@ import numpy as np
 from .errors import ModelError
 from .so3 import cross, matvec, skew
 
-__all__ = ["JointType", "Part", "JOINTS", "PRIMITIVE", "COMPOSITE", "URDF_JOINT_TYPES", "CODES",
+__all__ = ["JointType", "Part", "JOINTS", "CUT_ROW_GROUPS", "PRIMITIVE", "COMPOSITE", "URDF_JOINT_TYPES", "CODES",
            "joint_type", "rodrigues_constants", "joint_transform", "joint_rates"]
 
 
@@ -68,9 +68,9 @@ class JointType:
     case-insensitively); ``dof`` degrees of freedom; ``parts`` the single-DOF
     joints it expands into (a primitive joint is its own single part, a fixed
     joint has none); ``urdf`` URDF ``type=`` names; ``cut_rows`` constraint rows
-    left when a loop is cut through it (6 − dof); ``kinds`` "angle" or
-    "length" per coordinate; ``tree_priority`` lower = taken into a spanning
-    tree first; ``code`` the integer the compiled kernels switch on (primitive
+    left when a loop is cut through it (6 − dof), made of the row groups ``cut``
+    (:data:`CUT_ROW_GROUPS`); ``kinds`` "angle" or "length" per coordinate;
+    ``tree_priority`` lower = taken into a spanning tree first; ``code`` the integer the compiled kernels switch on (primitive
     joints only, −1 for composites).
     """
 
@@ -81,11 +81,13 @@ class JointType:
     urdf: tuple
     kinds: tuple
     tree_priority: int
+    cut: tuple
     code: int = -1
 
     @property
     def cut_rows(self) -> int:
-        return 6 - self.dof
+        """Rows of the closure constraint when a loop is cut through this joint (6 − dof)."""
+        return sum(CUT_ROW_GROUPS[g] for g in self.cut)
 
     @property
     def is_composite(self) -> bool:
@@ -100,14 +102,24 @@ class JointType:
 
 _X, _Y, _Z = (1, 0, 0), (0, 1, 0), (0, 0, 1)
 
+#: the groups of closure rows a cut joint keeps (built by linkwork.loops.closure.cut_rows), and their
+#: sizes; d = p_WJC − p_WJP (the joint origin seen from both sides), k the joint's (first) axis:
+#: coincidence  e_i · d = 0, i = x, y, z          axis  n · k_C = 0 for the two n ⊥ k (k stays aligned)
+#: across       n · d = 0 for the two n ⊥ k        orientation  x_P·y_C = y_P·z_C = z_P·x_C = 0
+#: cross_axes   a1_P · a2_C = a1 · a2 (a universal joint's two axes keep their angle)
+CUT_ROW_GROUPS = MappingProxyType({"coincidence": 3, "axis": 2, "across": 2, "orientation": 3, "cross_axes": 1})
+
 JOINTS = MappingProxyType({j.name: j for j in (
-    JointType("fixed", ("fixed",), 0, (), ("fixed",), (), 1, code=0),
+    JointType("fixed", ("fixed",), 0, (), ("fixed",), (), 1, ("orientation", "coincidence"), code=0),
     JointType("R", ("r", "revolute", "continuous"), 1, (Part("R", _Z),), ("revolute", "continuous"),
-              ("angle",), 1, code=1),
-    JointType("P", ("p", "prismatic"), 1, (Part("P", _Z),), ("prismatic",), ("length",), 1, code=2),
-    JointType("cylindrical", (), 2, (Part("R", _Z), Part("P", _Z)), (), ("angle", "length"), 2),
-    JointType("universal", (), 2, (Part("R", _X), Part("R", _Y)), (), ("angle", "angle"), 2),
-    JointType("spherical", (), 3, (Part("R", _X), Part("R", _Y), Part("R", _Z)), (), ("angle",) * 3, 3),
+              ("angle",), 1, ("coincidence", "axis"), code=1),
+    JointType("P", ("p", "prismatic"), 1, (Part("P", _Z),), ("prismatic",), ("length",), 1,
+              ("orientation", "across"), code=2),
+    JointType("cylindrical", (), 2, (Part("R", _Z), Part("P", _Z)), (), ("angle", "length"), 2, ("axis", "across")),
+    JointType("universal", (), 2, (Part("R", _X), Part("R", _Y)), (), ("angle", "angle"), 2,
+              ("coincidence", "cross_axes")),
+    JointType("spherical", (), 3, (Part("R", _X), Part("R", _Y), Part("R", _Z)), (), ("angle",) * 3, 3,
+              ("coincidence",)),
 )})
 
 #: the joint types of a Model's bodies (what the recursion and the kernels step through)

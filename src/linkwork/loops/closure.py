@@ -110,7 +110,8 @@ def cut_rows(j, P: int, C: int) -> list[ClosureRow]:
     (R_WP R_PJ n) and on C (R_WC R_CJ n): a coincidence is e_i·d = 0 (i = x, y, z), no
     motion across an axis k is n·d = 0 for n ⊥ k, an aligned axis is n·k_C = 0 and a
     full orientation x_P·y_C = y_P·z_C = z_P·x_C = 0; a universal joint keeps its cross
-    axes at their angle, a1·a2 = cos.  Each type keeps ``JOINTS[type].cut_rows`` rows:
+    axes at their angle, a1·a2 = cos.  Each type keeps the row groups ``JOINTS[type].cut``
+    (:data:`linkwork.joints.CUT_ROW_GROUPS`), ``JOINTS[type].cut_rows`` rows in all:
 
         spherical: coincidence   R: coincidence + axis   P: orientation + across the axis
         cylindrical: axis + across the axis   universal: coincidence + cross axes   fixed: all
@@ -146,20 +147,17 @@ def cut_rows(j, P: int, C: int) -> list[ClosureRow]:
                     for n, nm in zip(ns, ("n1", "n2")))
         return ns
 
-    t = j.type
-    if t in ("spherical", "R", "universal"):
-        coincidence()
-    if t == "R":
-        aligned(j.axes[0])
-    elif t == "cylindrical":
-        across(aligned(j.axes[0]))
-    elif t in ("P", "fixed"):
-        orientation()
-        across(perpendicular_pair(j.axes[0])) if t == "P" else coincidence()
-    elif t == "universal":
+    def cross_axes():
         a1, a2 = j.axes
         c = float(np.dot(np.asarray(a1, float), np.asarray(a2, float)))
         rows.append(ClosureRow(on_parent(a1), on_child(a2), c, f"{j.name}: cross axes"))
+
+    groups = {"coincidence": coincidence, "axis": lambda: aligned(j.axes[0]),
+              "across": lambda: across(perpendicular_pair(j.axes[0])), "orientation": orientation,
+              "cross_axes": cross_axes}
+    t = j.type
+    for g in JOINTS[t].cut:           # the joint room says which row groups a cut joint keeps
+        groups[g]()
     assert len(rows) == JOINTS[t].cut_rows, (t, len(rows))
     return rows
 

@@ -37,104 +37,157 @@ from __future__ import annotations
 import math
 import threading
 import weakref
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..engines.driver import require_numba
 from ..fast import fast_kinematics
 
-__all__ = ["SolverPlan", "solver_plan", "prepare", "compiled_closure", "compiled_solve_block"]
+__all__ = ["RowTables", "ColumnPlan", "SolverPlan", "solver_plan", "prepare", "compiled_closure",
+           "compiled_solve_block"]
+
+
+# ----------------------------------------------------------------------------- the kernels' tables
+class RowTables(NamedTuple):
+    """The closure plan (:class:`linkwork.loops.closure.ClosurePlan`) as the kernels read it.
+
+    Directions u = R_WB n: ``dir_body``, ``dir_n``; points p_WQ = p_WB + R_WB r: ``pt_body``, ``pt_r``;
+    differences ``diff_b`` − ``diff_a`` (into the points); rows u·w − u2·w2 − c: ``row_vec`` (m, 4)
+    (indices of u, w, u2, w2), ``row_c``; the rows' Jacobian slots (m, s): ``slot_target`` (which
+    Jacobian), ``slot_part`` (0 linear, 1 angular), ``slot_factor``, ``slot_vec``, ``slot_other``;
+    each target's nonzero columns ``path_cols`` (t, ·) and their count ``path_len``.
+    """
+
+    dir_body: np.ndarray
+    dir_n: np.ndarray
+    pt_body: np.ndarray
+    pt_r: np.ndarray
+    diff_a: np.ndarray
+    diff_b: np.ndarray
+    row_vec: np.ndarray
+    row_c: np.ndarray
+    slot_target: np.ndarray
+    slot_part: np.ndarray
+    slot_factor: np.ndarray
+    slot_vec: np.ndarray
+    slot_other: np.ndarray
+    path_cols: np.ndarray
+    path_len: np.ndarray
+
+
+class ColumnPlan(NamedTuple):
+    """The solver's column plan for one column set of a loop model.
+
+    ``pos_col`` (nc,): the q column of each position; ``nonzero``, ``nonzero_span`` (m, 2): each row's
+    possibly nonzero positions, ascending (start, length into ``nonzero``) — the columns of the joints
+    on the paths of the frames its slots touch; ``first_col`` (nc,): the first column of each row of
+    the normal matrix's profile.
+    """
+
+    pos_col: np.ndarray
+    nonzero: np.ndarray
+    nonzero_span: np.ndarray
+    first_col: np.ndarray
+
+
+#: the name this plan had before (documented alias)
+SolverPlan = ColumnPlan
 
 
 # ----------------------------------------------------------------------------- the kernels (Numba)
-def _rows_py(R, p, J, k, DB, DN, PB, PR, DA, DBB, RV, RC, ST, SP, SF, SV, SO, TC, TN, colv, NZ, NZS, X, P, ROW, F,
-             Jp, kf, dense):
+def _rows_py(R, p, J, k, rows, cols, X, P, ROW, F, Jp, kf, dense):
     """Φ into F[kf] and Φ_q into Jp[kf] for configuration k of R, p, J: packed (the rows' nonzeros
-    NZ, positions into colv) or, with ``dense``, Jp[kf] (m, nc).  A target t's Jacobian is nonzero
-    only in its path's columns TC[t, :TN[t]]."""
-    nd = DB.shape[0]
+    nonzero, positions into pos_col) or, with ``dense``, Jp[kf] (m, nc).  A target t's Jacobian is nonzero
+    only in its path's columns path_cols[t, :path_len[t]].  ``rows``: the closure plan's
+    :class:`RowTables`; ``cols``: the column plan's :class:`ColumnPlan`."""
+    dir_body, dir_n, pt_body, pt_r = rows.dir_body, rows.dir_n, rows.pt_body, rows.pt_r
+    diff_a, diff_b, row_vec, row_c = rows.diff_a, rows.diff_b, rows.row_vec, rows.row_c
+    slot_target, slot_part, slot_factor = rows.slot_target, rows.slot_part, rows.slot_factor
+    slot_vec, slot_other, path_cols, path_len = rows.slot_vec, rows.slot_other, rows.path_cols, rows.path_len
+    pos_col, nonzero, nonzero_span = cols.pos_col, cols.nonzero, cols.nonzero_span
+    nd = dir_body.shape[0]
     for i in range(nd):                                             # directions u = R_WB n
-        b = DB[i]
+        b = dir_body[i]
         for r in range(3):
-            X[i, r] = R[k, b, r, 0] * DN[i, 0] + R[k, b, r, 1] * DN[i, 1] + R[k, b, r, 2] * DN[i, 2]
-    for i in range(PB.shape[0]):                                    # points p_WQ = p_WB + R_WB r
-        b = PB[i]
+            X[i, r] = R[k, b, r, 0] * dir_n[i, 0] + R[k, b, r, 1] * dir_n[i, 1] + R[k, b, r, 2] * dir_n[i, 2]
+    for i in range(pt_body.shape[0]):                                    # points p_WQ = p_WB + R_WB r
+        b = pt_body[i]
         for r in range(3):
-            P[i, r] = p[k, b, r] + (R[k, b, r, 0] * PR[i, 0] + R[k, b, r, 1] * PR[i, 1] + R[k, b, r, 2] * PR[i, 2])
-    for i in range(DA.shape[0]):                                    # differences p_WQb − p_WQa
+            P[i, r] = p[k, b, r] + (R[k, b, r, 0] * pt_r[i, 0] + R[k, b, r, 1] * pt_r[i, 1]
+                                    + R[k, b, r, 2] * pt_r[i, 2])
+    for i in range(diff_a.shape[0]):                                    # differences p_WQb − p_WQa
         for r in range(3):
-            X[nd + i, r] = P[DBB[i], r] - P[DA[i], r]
+            X[nd + i, r] = P[diff_b[i], r] - P[diff_a[i], r]
     nq = ROW.shape[0]
-    for i in range(RV.shape[0]):
-        u, w, u2, w2 = RV[i, 0], RV[i, 1], RV[i, 2], RV[i, 3]
-        f = (X[u, 0] * X[w, 0] + X[u, 1] * X[w, 1] + X[u, 2] * X[w, 2]) - RC[i]
+    for i in range(row_vec.shape[0]):
+        u, w, u2, w2 = row_vec[i, 0], row_vec[i, 1], row_vec[i, 2], row_vec[i, 3]
+        f = (X[u, 0] * X[w, 0] + X[u, 1] * X[w, 1] + X[u, 2] * X[w, 2]) - row_c[i]
         if u2 != X.shape[0] - 1:
             f = f - (X[u2, 0] * X[w2, 0] + X[u2, 1] * X[w2, 1] + X[u2, 2] * X[w2, 2])
         F[kf, i] = f
         for c in range(nq):
             ROW[c] = 0.0
-        for s in range(ST.shape[1]):                                # Σ_s λ_sᵀ J_s, slot by slot (C1)
-            o, fs = SO[i, s], SF[i, s]
+        for s in range(slot_target.shape[1]):                                # Σ_s λ_sᵀ J_s, slot by slot (C1)
+            o, fs = slot_other[i, s], slot_factor[i, s]
             if fs == 0.0:
                 continue
-            if SP[i, s] == 0:
+            if slot_part[i, s] == 0:
                 l0, l1, l2 = fs * X[o, 0], fs * X[o, 1], fs * X[o, 2]
             else:
-                v = SV[i, s]
+                v = slot_vec[i, s]
                 l0 = fs * (X[v, 1] * X[o, 2] - X[v, 2] * X[o, 1])
                 l1 = fs * (X[v, 2] * X[o, 0] - X[v, 0] * X[o, 2])
                 l2 = fs * (X[v, 0] * X[o, 1] - X[v, 1] * X[o, 0])
-            t, base = ST[i, s], 3 * SP[i, s]
-            for h in range(TN[t]):
-                c = TC[t, h]
+            t, base = slot_target[i, s], 3 * slot_part[i, s]
+            for h in range(path_len[t]):
+                c = path_cols[t, h]
                 ROW[c] += l0 * J[k, t, base, c]
                 ROW[c] += l1 * J[k, t, base + 1, c]
                 ROW[c] += l2 * J[k, t, base + 2, c]
         if dense:
-            for a in range(colv.shape[0]):
-                Jp[kf, i, a] = ROW[colv[a]]
+            for a in range(pos_col.shape[0]):
+                Jp[kf, i, a] = ROW[pos_col[a]]
         else:
-            for h in range(NZS[i, 0], NZS[i, 0] + NZS[i, 1]):
-                Jp[kf, h] = ROW[colv[NZ[h]]]
+            for h in range(nonzero_span[i, 0], nonzero_span[i, 0] + nonzero_span[i, 1]):
+                Jp[kf, h] = ROW[pos_col[nonzero[h]]]
 
 
-def _closure_kernel_py(R, p, J, DB, DN, PB, PR, DA, DBB, RV, RC, ST, SP, SF, SV, SO, TC, TN, colv, NZ, NZS, F, Jd,
-                       lo, hi):
+def _closure_kernel_py(R, p, J, rows, cols, F, Jd, lo, hi):
     """Rows lo..hi of F (N, m) and the dense Jd (N, m, nc) from the engine's R, p, J of those configurations."""
-    X = np.zeros((DB.shape[0] + DA.shape[0] + 1, 3))
-    P = np.zeros((PB.shape[0], 3))
+    X = np.zeros((rows.dir_body.shape[0] + rows.diff_a.shape[0] + 1, 3))
+    P = np.zeros((rows.pt_body.shape[0], 3))
     ROW = np.zeros(J.shape[3])
     for k in range(lo, hi):
-        _rows_nb(R, p, J, k - lo, DB, DN, PB, PR, DA, DBB, RV, RC, ST, SP, SF, SV, SO, TC, TN, colv, NZ, NZS, X, P,
-                 ROW, F, Jd, k, True)
+        _rows_nb(R, p, J, k - lo, rows, cols, X, P, ROW, F, Jd, k, True)
 
 
-def _normal_step(A, g, Jk, Fk, NZ, NZS, FC, nc, mu):
+def _normal_step(A, g, Jk, Fk, cols, nc, mu):
     """g = JᵀΦ, A = JᵀJ (lower profile), then A + μ (diag A + 1e-12) factored in place and g ← −A⁻¹ g.
     Returns (|g|, tr JᵀJ, ok)."""
+    nonzero, nonzero_span, first_col = cols.nonzero, cols.nonzero_span, cols.first_col
     for a_ in range(nc):
         g[a_] = 0.0
-        for b_ in range(FC[a_], a_ + 1):
+        for b_ in range(first_col[a_], a_ + 1):
             A[a_, b_] = 0.0
-    for i in range(NZS.shape[0]):
+    for i in range(nonzero_span.shape[0]):
         fi = Fk[i]
-        e = NZS[i, 0] + NZS[i, 1]
-        for h in range(NZS[i, 0], e):
-            ca, ja = NZ[h], Jk[h]
+        e = nonzero_span[i, 0] + nonzero_span[i, 1]
+        for h in range(nonzero_span[i, 0], e):
+            ca, ja = nonzero[h], Jk[h]
             g[ca] += ja * fi
             for h2 in range(h, e):
-                A[NZ[h2], ca] += ja * Jk[h2]                        # lower triangle: NZ ascending
+                A[nonzero[h2], ca] += ja * Jk[h2]                        # lower triangle: nonzero ascending
     tr, gn = 0.0, 0.0
     for a_ in range(nc):
         tr += A[a_, a_]
         gn += g[a_] * g[a_]
         A[a_, a_] += mu * (A[a_, a_] + 1e-12)
     for i2 in range(nc):                                            # Cholesky in the profile, row by row
-        f0 = FC[i2]
+        f0 = first_col[i2]
         for j in range(f0, i2):
             s = A[i2, j]
-            for h in range(max(f0, FC[j]), j):
+            for h in range(max(f0, first_col[j]), j):
                 s -= A[i2, h] * A[j, h]
             A[i2, j] = s / A[j, j]
         s = A[i2, i2]
@@ -145,31 +198,30 @@ def _normal_step(A, g, Jk, Fk, NZ, NZS, FC, nc, mu):
         A[i2, i2] = math.sqrt(s)
     for i2 in range(nc):                                            # L y = −g
         s = -g[i2]
-        for h in range(FC[i2], i2):
+        for h in range(first_col[i2], i2):
             s -= A[i2, h] * g[h]
         g[i2] = s / A[i2, i2]
     for i2 in range(nc - 1, -1, -1):                                # Lᵀ Δ = y, column by column
         g[i2] = g[i2] / A[i2, i2]
-        for h in range(FC[i2], i2):
+        for h in range(first_col[i2], i2):
             g[h] -= A[i2, h] * g[i2]
     return math.sqrt(gn), tr, True
 
 
-def _iteration_kernel_py(R, p, J, DB, DN, PB, PR, DA, DBB, RV, RC, ST, SP, SF, SV, SO, TC, TN, colv, NZ, NZS, FC, first,
-                  want_step, tol, q, qt, F, Jp, mu, r, it, grad, ss, lo, hi):
+def _iteration_kernel_py(R, p, J, rows, cols, first, want_step, tol, q, qt, F, Jp, mu, r, it, grad, ss, lo, hi):
     """One Levenberg–Marquardt iteration of configurations lo..hi (R, p, J: the engine at their trial qt).
 
     Accept the trial if |Φ|² fell (``first``: R, p, J are at the start q = qt), update μ, then,
     unless converged, the stationarity measure and the next trial qt = q + Δ."""
-    m, nc, nq = RV.shape[0], colv.shape[0], q.shape[1]
-    X = np.zeros((DB.shape[0] + DA.shape[0] + 1, 3))
-    P = np.zeros((PB.shape[0], 3))
+    pos_col, nonzero = cols.pos_col, cols.nonzero
+    m, nc, nq = rows.row_vec.shape[0], pos_col.shape[0], q.shape[1]
+    X = np.zeros((rows.dir_body.shape[0] + rows.diff_a.shape[0] + 1, 3))
+    P = np.zeros((rows.pt_body.shape[0], 3))
     ROW = np.zeros(J.shape[3])
-    Ft, Jt = np.zeros((1, m)), np.zeros((1, NZ.shape[0]))
+    Ft, Jt = np.zeros((1, m)), np.zeros((1, nonzero.shape[0]))
     A, g = np.zeros((nc, nc)), np.zeros(nc)
     for k in range(lo, hi):
-        _rows_nb(R, p, J, k - lo, DB, DN, PB, PR, DA, DBB, RV, RC, ST, SP, SF, SV, SO, TC, TN, colv, NZ, NZS, X, P,
-                 ROW, Ft, Jt, 0, False)
+        _rows_nb(R, p, J, k - lo, rows, cols, X, P, ROW, Ft, Jt, 0, False)
         s2, rm = 0.0, 0.0
         for i in range(m):
             s2 += Ft[0, i] * Ft[0, i]
@@ -186,20 +238,20 @@ def _iteration_kernel_py(R, p, J, DB, DN, PB, PR, DA, DBB, RV, RC, ST, SP, SF, S
                     q[k, c] = qt[k, c]
             for i in range(m):
                 F[k, i] = Ft[0, i]
-            for h in range(NZ.shape[0]):
+            for h in range(nonzero.shape[0]):
                 Jp[k, h] = Jt[0, h]
             ss[k] = s2
             r[k] = rm
         if not want_step or r[k] <= tol or nc == 0:
             continue
-        gn, tr, ok = _normal_nb(A, g, Jp[k], F[k], NZ, NZS, FC, nc, mu[k])
+        gn, tr, ok = _normal_nb(A, g, Jp[k], F[k], cols, nc, mu[k])
         den = math.sqrt(tr * ss[k])
         grad[k] = gn / (den if den > 1e-300 else 1e-300)
         for c in range(nq):
             qt[k, c] = q[k, c]
         if ok:
             for a_ in range(nc):
-                qt[k, colv[a_]] += g[a_]
+                qt[k, pos_col[a_]] += g[a_]
 
 
 _rows_nb = _normal_nb = _closure_nb = _iteration_nb = None
@@ -222,22 +274,6 @@ def _kernels():
 
 
 # ----------------------------------------------------------------------------- plans and drivers
-@dataclass(frozen=True, eq=False)
-class SolverPlan:
-    """The solver's column plan for one column set of a loop model.
-
-    ``colv`` (nc,): the q column of each position; ``NZ``, ``NZS`` (m, 2): each row's possibly
-    nonzero positions, ascending (start, length into NZ) — the columns of the joints on the
-    paths of the frames its slots touch; ``FC`` (nc,): the first column of each row of the
-    normal matrix's profile.
-    """
-
-    colv: np.ndarray
-    NZ: np.ndarray
-    NZS: np.ndarray
-    FC: np.ndarray
-
-
 _PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
@@ -287,14 +323,14 @@ def _reordered(rows, nc):
     return order, fc
 
 
-def solver_plan(lm, cols, reorder: bool = False) -> SolverPlan:
-    """The :class:`SolverPlan` of ``cols`` (memoised per loop model); ``reorder`` (the solver) may
+def solver_plan(lm, cols, reorder: bool = False) -> ColumnPlan:
+    """The :class:`ColumnPlan` of ``cols`` (memoised per loop model); ``reorder`` (the solver) may
     permute the positions; Φ_q's own column order is kept otherwise.
 
     >>> from linkwork.mechanisms.parallel import four_bar
     >>> lm = four_bar(4.0, 1.0, 3.0, 3.5).compile()
     >>> sp = solver_plan(lm, lm.passive)
-    >>> sp.colv.tolist(), sp.NZS[:, 1].tolist()          # each row's nonzero passive columns
+    >>> sp.pos_col.tolist(), sp.nonzero_span[:, 1].tolist()   # each row's nonzero passive columns
     ([1, 2], [2, 2, 2, 2, 2])
     """
     memo = _PLANS.setdefault(lm, {})
@@ -312,7 +348,7 @@ def solver_plan(lm, cols, reorder: bool = False) -> SolverPlan:
             new = sorted(int(order[a]) for a in r)
             NZS.append([len(NZ), len(new)])
             NZ.extend(new)
-        memo[key] = SolverPlan(colv, np.array(NZ, np.int64), np.array(NZS, np.int64).reshape(-1, 2),
+        memo[key] = ColumnPlan(colv, np.array(NZ, np.int64), np.array(NZS, np.int64).reshape(-1, 2),
                                np.asarray(fc, np.int64))
     return memo[key]
 
@@ -326,9 +362,10 @@ def _plan_args(lm) -> tuple:
         for t, c in enumerate(paths):
             TC[t, :len(c)] = c
         TN = np.array([len(c) for c in paths] or [0], np.int64)
-        memo["args"] = (plan.dir_body, np.asarray(plan.dir_n, float), plan.pt_body, np.asarray(plan.pt_r, float),
-                        plan.diff_a, plan.diff_b, plan.row_vec, np.asarray(plan.row_c, float), plan.slot_t,
-                        plan.slot_part, plan.slot_f, plan.slot_v, plan.slot_o, TC, TN)
+        memo["args"] = RowTables(plan.dir_body, np.asarray(plan.dir_n, float), plan.pt_body,
+                                 np.asarray(plan.pt_r, float), plan.diff_a, plan.diff_b, plan.row_vec,
+                                 np.asarray(plan.row_c, float), plan.slot_t, plan.slot_part, plan.slot_f,
+                                 plan.slot_v, plan.slot_o, TC, TN)
     return memo["args"]
 
 
@@ -368,12 +405,12 @@ def compiled_closure(lm, q: np.ndarray, cols, run=None):
     sp = solver_plan(lm, cols)
     _plan_args(lm)
     N, m = q.shape[0], lm.plan.m
-    F, Jd = np.empty((N, m)), np.empty((N, m, len(sp.colv)))
+    F, Jd = np.empty((N, m)), np.empty((N, m, len(sp.pos_col)))
     args = _plan_args(lm)
 
     def task(lo, hi):
         R, p, J = _engine(lm, q[lo:hi])
-        closure_k(R, p, J, *args, sp.colv, sp.NZ, sp.NZS, F, Jd, lo, hi)
+        closure_k(R, p, J, args, sp, F, Jd, lo, hi)
         return 0.0
 
     if run is None:
@@ -401,16 +438,16 @@ def compiled_solve_block(lm, qf, out, lo, hi, cols, tol, max_iter):
     sp = solver_plan(lm, cols, reorder=True)
     args = _plan_args(lm)
     r_out, it_out, grad_out = out
-    n, m, nc = hi - lo, lm.plan.m, len(sp.colv)
-    st = dict(idx=np.arange(lo, hi), q=qf[lo:hi].copy(), F=np.empty((n, m)), Jp=np.empty((n, len(sp.NZ))),
+    n, m, nc = hi - lo, lm.plan.m, len(sp.pos_col)
+    st = dict(idx=np.arange(lo, hi), q=qf[lo:hi].copy(), F=np.empty((n, m)), Jp=np.empty((n, len(sp.nonzero))),
               mu=np.full(n, 1e-6), r=np.zeros(n), it=np.zeros(n, dtype=np.int64), grad=np.full(n, np.inf),
               ss=np.zeros(n))
     st["qt"] = st["q"].copy()
 
     def sweep(first, want_step):
         R, p, J = _engine(lm, st["qt"])
-        iterate_k(R, p, J, *args, sp.colv, sp.NZ, sp.NZS, sp.FC, first, want_step, tol, st["q"], st["qt"], st["F"],
-             st["Jp"], st["mu"], st["r"], st["it"], st["grad"], st["ss"], 0, len(st["idx"]))
+        iterate_k(R, p, J, args, sp, first, want_step, tol, st["q"], st["qt"], st["F"], st["Jp"], st["mu"], st["r"],
+                  st["it"], st["grad"], st["ss"], 0, len(st["idx"]))
 
     def leave(mask):
         i = st["idx"][mask]
