@@ -67,6 +67,8 @@ class CompiledKinematics:
         self._ones: dict = {}
         self._typed: set = set()                  # levels whose one-configuration entry is compiled
         self._lock = threading.Lock()
+        #: results handed to ``into`` -> their flat views (kept here, not on the frozen result)
+        self._views: "weakref.WeakKeyDictionary[Kinematics, tuple]" = weakref.WeakKeyDictionary()
 
     def __repr__(self) -> str:
         return f"CompiledKinematics({self.model!r}, levels compiled: {sorted(self._kernels)})"
@@ -148,13 +150,14 @@ class CompiledKinematics:
         Pinocchio's ``data``, the arrays of ``out`` are reused, so copy what you keep.
         ``qd``/``qdd`` may be left out only where ``out`` lacks those fields too.
         """
-        views = out.__dict__.get("_lw_compiled") if type(out) is Kinematics else None
-        if views is None or views[0] is not self:
+        try:
+            views = self._views[out]
+        except (KeyError, TypeError):
             if not isinstance(out, Kinematics) or out.model is not self.model:
-                raise InputError("out must be the result of an earlier call of this compiled model")
-            views = (self,) + self._flat_views(out)
-            object.__setattr__(out, "_lw_compiled", views)          # cached on the result itself
-        _, level, shape, N, arrays, kern, one = views
+                raise InputError("out must be the result of an earlier call of this compiled model") from None
+            views = self._flat_views(out)
+            self._views[out] = views
+        level, shape, N, arrays, kern, one = views
         if level == "acc" and qdd is not None and qd is not None:
             xs = (q, qd, qdd)
         elif level == "vel" and qdd is None and qd is not None:
