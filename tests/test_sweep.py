@@ -353,7 +353,7 @@ def test_models_and_mechanisms_travel_to_workers():
     rps = lw.mechanisms.three_rps_ss(0.7, 1.0)
     rps.compile()
     copy = pickle.loads(dumps(rps))
-    assert copy._compiled == {} and rps._compiled            # the caller's caches stay; the copy has none
+    assert copy.memo_size == 0 and rps.memo_size == 1        # the caller's caches stay; the copy has none
     act = {"l1": 1.2, "l2": 1.0, "l3": 0.8}
     np.testing.assert_array_equal(lw.solve(copy, act).q_tree, lw.solve(rps, act).q_tree)
 

@@ -40,7 +40,7 @@ from .framemotion import FrameMotion, fixed_frame_motion, transport
 from .joints import joint_rates, joint_transform
 from .model import Model
 from .se3 import make_T
-from .so3 import cross, matvec, transpose
+from .so3 import matvec, transpose
 
 __all__ = ["Kinematics", "kinematics", "joint_vector", "BodyState", "BodyConstants", "body_step", "body_constants"]
 

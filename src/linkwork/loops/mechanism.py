@@ -230,6 +230,18 @@ class Mechanism:
         self._compiled: dict = {}
         self.actuated = actuated
 
+    def __getstate__(self):
+        """A mechanism pickles without its memo of compiled closures: each process compiles its own, from the
+        same description, to the same numbers (so a sweep's workers get only the description)."""
+        state = self.__dict__.copy()
+        state["_compiled"] = {}
+        return state
+
+    @property
+    def memo_size(self) -> int:
+        """How many compiled closures (:meth:`compile` results) this mechanism holds."""
+        return len(self._compiled)
+
     # ------------------------------------------------------------------ state
     @property
     def actuated(self) -> tuple:

@@ -17,7 +17,6 @@ distributed result equals the in-process one bit for bit.  :func:`sweep` is
 
 from __future__ import annotations
 
-import copy
 import copyreg
 import hashlib
 import io
@@ -37,7 +36,7 @@ import numpy as np
 
 from .. import loops
 from ..errors import InputError
-from ..loops import LoopWarning, Mechanism
+from ..loops import LoopWarning
 from ..report import Progress
 from .chunk import KIN_ARRAYS, ChunkOut, run_chunk
 from .plan import Job, Plan, make_plan
@@ -62,11 +61,8 @@ def _reduce_mappingproxy(mp):
 def dumps(obj) -> bytes:
     """Pickle a Model or Mechanism for the workers.  A model's ``frames`` is a read-only mapping
     proxy, which plain pickle refuses: it travels as a dict and is wrapped again when loaded.  A
-    mechanism travels without its caches (compiled loop models, solver programs): each worker
-    compiles it once, from the same description, to the same numbers."""
-    if isinstance(obj, Mechanism) and getattr(obj, "_compiled", None):
-        obj = copy.copy(obj)
-        obj._compiled = {}
+    mechanism travels without its caches (``Mechanism.__getstate__``): each worker compiles it
+    once, from the same description, to the same numbers."""
     buf = io.BytesIO()
     p = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
     table = copyreg.dispatch_table.copy()
