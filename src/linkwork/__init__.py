@@ -23,6 +23,7 @@ from .engines import jacobian, kinematics   # the reference or a compiled engine
 from .loops import (LoopMotion, LoopSolution, LoopWarning, Mechanism, MobilityWarning, NoAssemblyError,
                     SingularityReport, SingularityWarning, assembly_modes, classify_singularity, constraint_bias,
                     constraint_equations, constraint_jacobian, constraints, follow, motion, solve)
+from .loops.ik import IKSolution, inverse_kinematics
 from .mobility import MobilityReport, grubler_kutzbach, mobility
 from .platform import PointFrame, angular_acceleration, angular_velocity, frame_from_points
 from .sweep import SweepResult, load_sweep, sweep
@@ -44,6 +45,7 @@ __all__ = [
     "Mechanism", "solve", "assembly_modes", "follow", "motion", "classify_singularity", "constraints",
     "constraint_jacobian", "constraint_bias", "constraint_equations", "LoopSolution", "LoopMotion",
     "SingularityReport", "LoopWarning", "SingularityWarning", "MobilityWarning", "NoAssemblyError",
+    "inverse_kinematics", "IKSolution",
     "mobility", "grubler_kutzbach", "MobilityReport",
     "frame_from_points", "angular_velocity", "angular_acceleration", "PointFrame",
     "sweep", "load_sweep", "SweepResult",

@@ -32,6 +32,7 @@ from typing import Callable, Sequence
 
 from ..report import package_version
 from . import commands_basic as basic
+from . import commands_ik as ik
 from . import commands_loops as loops
 from . import commands_pictures as pictures
 from . import commands_sweep as sweeps
@@ -70,6 +71,8 @@ COMMANDS: list[Command] = [
             pictures.configure_animate, pictures.run_animate),
     Command("sweep", "sample inputs over ranges and write the outputs to a CSV (with a progress bar and plots)",
             sweeps.configure_sweep, sweeps.run_sweep),
+    Command("ik", "inverse kinematics of a tree robot: the joint values that put a frame at a target pose",
+            ik.configure_ik, ik.run_ik),
 ]
 
 

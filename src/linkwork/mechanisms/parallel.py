@@ -306,33 +306,62 @@ def planar_3rpr(base_points, platform_points, home=None) -> Mechanism:
     return m
 
 
+def _delta_arm(m: Mechanism, k: int, base_radius: float, upper: float):
+    """Arm k's actuated revolute ``theta{k}`` at base_radius r̂ about t̂; returns (r̂, t̂)."""
+    ph = 2 * np.pi * (k - 1) / 3
+    r = np.array([np.cos(ph), np.sin(ph), 0.0])
+    t = np.array([-np.sin(ph), np.cos(ph), 0.0])
+    # joint frame: x = r̂ (along the arm), z = t̂, y = z × x = −ẑ, so that +θ turns the arm downward
+    R_J = np.stack([r, np.cross(t, r), t], -1)
+    m.add_joint(f"theta{k}", "R", "ground", f"arm{k}", xyz=base_radius * r, R=R_J)
+    return r, t
+
+
 def delta_robot(base_radius: float, platform_radius: float, upper: float, lower: float,
-                width: float | None = None) -> Mechanism:
+                width: float | None = None, parallelograms: bool = False) -> Mechanism:
     """A delta robot (Clavel): three actuated arms ``theta1..theta3`` and parallelogram forearms.
 
     Arm i (φ_i = 0°, 120°, 240°) turns about the tangent of the base circle at
     base_radius (r̂_i); its elbow E_i is at ``upper`` along r̂_i (θ = 0: horizontal,
-    positive θ downward).  Each parallelogram is two SS rods of length ``lower``
-    from E_i ± (width/2) t̂_i to the platform at platform_radius r̂_i ± (width/2) t̂_i
-    — six distance constraints.  The platform hangs from the ground by a virtual
-    free chain (prismatic ``px``, ``py``, ``pz`` and spherical ``rot``), so its pose
-    is a tree coordinate; the six rods keep it translating (3 DOF).
+    positive θ downward).  Each forearm is a parallelogram of two rods of length ``lower``
+    from E_i ± (width/2) t̂_i to the platform at platform_radius r̂_i ± (width/2) t̂_i.
+
+    ``parallelograms=True`` — **the real robot**: the parallelograms keep the platform
+    level, so it only translates: it hangs from the ground by the virtual prismatic chain
+    ``px``, ``py``, ``pz`` (R_WP = I always) and each forearm is one distance row, its
+    midline |E_i − Q_i| = lower with Q_i = p + platform_radius r̂_i (under a pure translation
+    the two rods of a parallelogram give the same row).  For given θ the platform centre
+    is on the three spheres |p − (E_i − platform_radius r̂_i)| = lower: two assemblies,
+    platform below and above the arms.  Points ``E{i}a/b``, ``Q{i}a/b`` are the rods' ends.
+
+    ``parallelograms=False`` (the default, kept for the shipped file) — **the six-rod
+    model**: six SS rods (distance constraints ``rod{i}a``, ``rod{i}b``) and a platform on
+    the virtual free chain ``px``, ``py``, ``pz``, ``rot`` (spherical).  At the level
+    assemblies it moves as the real robot (3 DOF, R = I), but six distances do not force
+    R = I: for the same θ it has further assemblies in which the platform is tilted (8 in
+    all for the catalogue's delta, 2 level + 6 tilted) — the rods keep their lengths while
+    the parallelograms' ends are not parallel, which a delta's parallelogram joints exclude.
     """
     w = 0.25 * lower if width is None else width
     m = Mechanism("delta_robot", actuated=["theta1", "theta2", "theta3"])
-    _free_platform(m)
-    for i in range(3):
-        k = i + 1
-        ph = 2 * np.pi * i / 3
-        r = np.array([np.cos(ph), np.sin(ph), 0.0])
-        t = np.array([-np.sin(ph), np.cos(ph), 0.0])
-        # joint frame: x = r̂ (along the arm), z = t̂, y = z × x = −ẑ, so that +θ turns the arm downward
-        R_J = np.stack([r, np.cross(t, r), t], -1)
-        m.add_joint(f"theta{k}", "R", "ground", f"arm{k}", xyz=base_radius * r, R=R_J)
+    if parallelograms:
+        for axis, nm, child, parent in (((1, 0, 0), "px", "cx", "ground"), ((0, 1, 0), "py", "cy", "cx"),
+                                        ((0, 0, 1), "pz", "platform", "cy")):
+            m.add_joint(nm, "P", parent, child, axis=axis)
+        m.virtual_joints = {"px", "py", "pz"}
+    else:
+        _free_platform(m)
+    for k in (1, 2, 3):
+        r, t = _delta_arm(m, k, base_radius, upper)
         for sgn, tag in ((1, "a"), (-1, "b")):
             m.add_point(f"E{k}{tag}", f"arm{k}", (upper, 0, sgn * w / 2))
             m.add_point(f"Q{k}{tag}", "platform", platform_radius * r + sgn * w / 2 * t)
-            m.add_distance(f"E{k}{tag}", f"Q{k}{tag}", lower, name=f"rod{k}{tag}")
+            if not parallelograms:
+                m.add_distance(f"E{k}{tag}", f"Q{k}{tag}", lower, name=f"rod{k}{tag}")
+        if parallelograms:
+            m.add_point(f"E{k}", f"arm{k}", (upper, 0, 0))
+            m.add_point(f"Q{k}", "platform", platform_radius * r)
+            m.add_distance(f"E{k}", f"Q{k}", lower, name=f"forearm{k}")
     zh = -np.sqrt(max(lower ** 2 - (base_radius + upper - platform_radius) ** 2, 0.0))
-    m.home = {"pz": zh, "rot": np.zeros(3)}
+    m.home = {"pz": zh} if parallelograms else {"pz": zh, "rot": np.zeros(3)}
     return m
