@@ -57,7 +57,8 @@ from .mechanism import Mechanism, MechanismJoint, MechanismSpec
 from .motion import LoopMotion, motion
 from .results import LoopSolution
 from .singularities import SingularityReport, classify_singularity
-from .solver import assembly_modes, follow, levenberg_marquardt, resolve_actuated, solve
+from .continuation import follow
+from .solver import assembly_modes, levenberg_marquardt, resolve_actuated, solve
 
 __all__ = [
     "Mechanism", "LoopModel", "LoopSolution", "LoopMotion", "SingularityReport",

@@ -209,12 +209,16 @@ def _rows(spec, tree: Model, cut) -> list:
 
 
 def _scale(spec) -> float:
-    """The mechanism's length scale: its largest placement, distance or home length (at least 1)."""
+    """The mechanism's length scale s: its largest placement, distance or home length (1 if it has none).
+
+    Every tolerance of the solver is relative to it (:mod:`linkwork.loops.scaling`): lengths
+    multiplied by k give s multiplied by k."""
     lengths = [np.linalg.norm(np.asarray(v, dtype=float)) for j in spec.joints for v in (j.p_PJ, j.p_CJ)
                if not bk.is_symbolic(v)]
     lengths += [float(d) for _, _, d, _ in spec.distances if not bk.is_symbolic(np.asarray(d, dtype=object))]
     lengths += [float(spec.home[d]) for d in spec.driven_distances if isinstance(spec.home.get(d), (int, float))]
-    return max([1.0] + [float(x) for x in lengths])
+    s = max([0.0] + [abs(float(x)) for x in lengths])
+    return s if s > 0 and np.isfinite(s) else 1.0
 
 
 def build_loop_model(spec, actuated: tuple) -> "LoopModel":

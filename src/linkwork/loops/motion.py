@@ -74,7 +74,7 @@ class LoopMotion:
         return self.solution.model.frame_motion(self.kinematics, name)
 
 
-def _check_rank(rep):
+def _check_rank(rep, near: float):
     if np.any(rep.direct):
         idx = tuple(np.argwhere(np.atleast_1d(rep.direct))[0]) if np.ndim(rep.direct) else ()
         raise SingularityError(f"cannot solve Φ_p q̇_p = −Φ_a q̇_a at sample {idx}: {rep.describe(idx)}; "
@@ -82,16 +82,25 @@ def _check_rank(rep):
     if np.any(rep.inverse):
         idx = tuple(np.argwhere(np.atleast_1d(rep.inverse))[0]) if np.ndim(rep.inverse) else ()
         warnings.warn(f"configuration {idx} is at an {rep.describe(idx)}", SingularityWarning, stacklevel=3)
+    close = rep.near_direct(near) & ~np.asarray(rep.direct)
+    if np.any(close):
+        idx = tuple(np.argwhere(np.atleast_1d(close))[0]) if np.ndim(close) else ()
+        warnings.warn(f"configuration {idx} is {rep.describe(idx)}: the rates are ill-conditioned",
+                      SingularityWarning, stacklevel=3)
 
 
-def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e-8) -> LoopMotion:
+def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e-8,
+           near: float = 1e-3) -> LoopMotion:
     """Passive rates and accelerations of a :class:`~linkwork.loops.LoopSolution`, then every body's
     ω, v, α, a by the outward recursion (the module's equations).
 
     ``qd``/``qdd`` map the actuated joints and driven distances to their rates (a driven
     distance's column of Φ_a is ∂Φ/∂l = −2l).  A direct singularity (rank Φ_p < n_p) raises
     :class:`~linkwork.errors.SingularityError` — the rates are not determined — and an inverse
-    one warns (:class:`~linkwork.loops.SingularityWarning`); nothing is divided through.
+    one warns (:class:`~linkwork.loops.SingularityWarning`); nothing is divided through.  Close to
+    a direct singularity — σ_min/σ_max of the row- and column-equilibrated Φ_p (scale-free,
+    :attr:`~linkwork.loops.SingularityReport.conditioning`) below ``near`` — it warns too: the
+    passive rates are up to 1/``near`` times the actuated ones and grow without bound there.
 
     >>> from linkwork.loops import solve
     >>> from linkwork.mechanisms.parallel import four_bar
@@ -105,7 +114,7 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
     qa_d = lm.actuated_values(qd, "qd")
     batch = np.broadcast_shapes(q.shape[:-1], qa_d.shape[:-1])
     q = np.broadcast_to(q, batch + q.shape[-1:])
-    _check_rank(classify_singularity(lm, q, tol))
+    _check_rank(classify_singularity(lm, q, tol), near)
     J = lm.phi_q(q)
     A, P = list(lm.actuated), list(lm.passive)
     Jp_pinv = np.linalg.pinv(J[..., P])

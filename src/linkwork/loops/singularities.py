@@ -28,8 +28,9 @@ from typing import Sequence
 import numpy as np
 
 from .mechanism import Mechanism, MechanismSpec
+from .scaling import to_unit, unit_model
 
-__all__ = ["SingularityReport", "classify_singularity", "singular_values", "numerical_rank"]
+__all__ = ["SingularityReport", "classify_singularity", "singular_values", "numerical_rank", "equilibrated"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +39,10 @@ class SingularityReport:
 
     ``direct``: rank Φ_p < n_p; ``inverse``: rank [Φ_a Φ_i] < n_a + n_i (with every
     passive coordinate as output: rank Φ_a < n_a); ``rank_p``/``rank_a`` those ranks;
-    ``sigma_p``/``sigma_a`` the smallest singular values of Φ_p and [Φ_a Φ_i] relative to |Φ_q|.
+    ``sigma_p``/``sigma_a`` the smallest singular values of Φ_p and [Φ_a Φ_i] relative to |Φ_q|;
+    ``conditioning`` the scale-free σ_min/σ_max of Φ_p with its rows and columns equilibrated
+    (:func:`equilibrated`; in the mechanism's unit coordinates): 1/``conditioning`` bounds how
+    much Φ_p q̇_p = −Φ_a q̇_a can amplify the actuated rates, whatever the units.
     """
 
     direct: np.ndarray
@@ -47,6 +51,7 @@ class SingularityReport:
     rank_a: np.ndarray
     sigma_p: np.ndarray
     sigma_a: np.ndarray
+    conditioning: np.ndarray | None = None
 
     @property
     def singular(self):
@@ -63,7 +68,17 @@ class SingularityReport:
             kinds.append(f"inverse singularity: an actuator motion leaves the output still "
                          f"(rank [Φ_a Φ_i] = {np.asarray(self.rank_a)[index]}, "
                          f"σ_min = {np.asarray(self.sigma_a)[index]:.3g})")
+        if not kinds and bool(self.near_direct()[index]):
+            c = float(np.asarray(self.conditioning)[index])
+            return (f"near a direct singularity: σ_min/σ_max of the equilibrated Φ_p = {c:.3g} "
+                    f"(passive rates up to ~{1 / c:.3g} × the actuated ones)")
         return "; ".join(kinds) or "not singular"
+
+    def near_direct(self, ratio: float = 1e-3):
+        """Samples whose equilibrated Φ_p has σ_min/σ_max below ``ratio`` (rates amplified > 1/ratio)."""
+        if self.conditioning is None:
+            return np.zeros(np.shape(self.direct), dtype=bool)
+        return np.asarray(self.conditioning) < ratio
 
 
 def singular_values(M) -> np.ndarray:
@@ -73,6 +88,20 @@ def singular_values(M) -> np.ndarray:
     ([3.0, 0.5], (0,))
     """
     return np.linalg.svd(M, compute_uv=False) if M.shape[-1] and M.shape[-2] else np.zeros(M.shape[:-2] + (0,))
+
+
+def equilibrated(M) -> np.ndarray:
+    """M (..., m, n) with every row, then every column, divided by its largest |entry| (zero ones kept):
+    the row and column units drop out of σ_min/σ_max.
+
+    >>> equilibrated(np.array([[2.0, 0.0], [0.0, 1e-6]])).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    M = np.asarray(M, dtype=float)
+    r = np.abs(M).max(axis=-1, keepdims=True, initial=0.0)
+    M = M / np.where(r > 0, r, 1.0)
+    c = np.abs(M).max(axis=-2, keepdims=True, initial=0.0)
+    return M / np.where(c > 0, c, 1.0)
 
 
 def numerical_rank(s, ref, tol):
@@ -104,7 +133,7 @@ def classify_singularity(lm_or_mech, q, tol: float = 1e-8, output: Sequence[str]
     out = output if output is not None else lm.mechanism.output_coords
     out_cols = list(lm.passive) if out is None else [lm.q_names.index(n) for n in out]
     internal = [c for c in lm.passive if c not in out_cols]
-    J = lm.phi_q(np.asarray(q, dtype=float))
+    J = unit_model(lm).phi_q(to_unit(lm, np.asarray(q, dtype=float)))      # rows and lengths in units of the scale
     ref = np.sqrt(np.sum(J * J, axis=(-1, -2)))
     Jp, Ja = J[..., list(lm.passive)], J[..., list(lm.actuated) + internal]
     sp_, sa = singular_values(Jp), singular_values(Ja)
@@ -115,4 +144,7 @@ def classify_singularity(lm_or_mech, q, tol: float = 1e-8, output: Sequence[str]
 
     # with no passive output (a tree, or every coordinate actuated) no actuator motion can leave an output still
     inverse = (ra < Ja.shape[-1]) & bool(out_cols)
-    return SingularityReport(rp < len(lm.passive), inverse, rp, ra, smin(sp_), smin(sa))
+    se = singular_values(equilibrated(Jp))
+    nz = min(Jp.shape[-2:])
+    cond = se[..., nz - 1] / np.maximum(se[..., 0], 1e-300) if nz else np.full(Jp.shape[:-2], np.inf)
+    return SingularityReport(rp < len(lm.passive), inverse, rp, ra, smin(sp_), smin(sa), cond)

@@ -1,4 +1,4 @@
-"""Solving the loop-closure equations: Levenberg–Marquardt, solve, assembly modes, path following, mobility.
+"""Solving the loop-closure equations: Levenberg–Marquardt, solve, assembly modes, mobility.
 
 **Levenberg–Marquardt** (:func:`levenberg_marquardt`), per sample, with J = Φ_q[..., cols]
 and D = diag(JᵀJ) + ε:
@@ -16,11 +16,15 @@ engine, is the reference (``fast=False``, symbolic or complex models, no Numba) 
 tests' oracle: the same iterates to rounding.  A sample's iterates do not depend on its
 block, its batch or the threads.
 
-:func:`solve` runs it in the passive coordinates from a guess (the guess selects the
-assembly mode), :func:`assembly_modes` from many seeded random starts (deduplicated by
-the bodies' poses), :func:`follow` step by step along a path of actuated values, and
+The iteration runs on the mechanism's *unit model* (:mod:`linkwork.loops.scaling`: every
+length over the mechanism's length scale s), so ``tol`` is relative to s and a mechanism
+in millimetres iterates like the same one in metres.  :func:`solve` runs it in the passive
+coordinates from a guess (the guess selects the assembly mode; a partial mapping is
+completed near its named values first, :func:`complete_guess`), :func:`assembly_modes`
+from many seeded random starts (deduplicated by the bodies' poses), and
 :func:`rank_mobility` in all coordinates (to count n_q − rank Φ_q at an assembled
-configuration).
+configuration); :func:`linkwork.loops.follow` (:mod:`linkwork.loops.continuation`) walks a
+path of actuated values.
 
 >>> import numpy as np
 >>> from linkwork.mechanisms.parallel import four_bar
@@ -33,7 +37,6 @@ configuration).
 
 from __future__ import annotations
 
-import warnings
 import weakref
 from typing import Mapping, Sequence
 
@@ -41,17 +44,22 @@ import numpy as np
 
 from ..errors import ConvergenceError, InputError
 from ..engines.driver import run_chunks
-from .errors import NoAssemblyError, SingularityWarning
+from .errors import NoAssemblyError
 from .kernels import compiled_solve_block, prepare
 from .loopmodel import LoopModel, known_inputs_text, use_compiled
 from .mechanism import Mechanism, MechanismSpec
 from .results import LoopSolution
+from .scaling import from_unit, to_unit, unit_model
 
-__all__ = ["levenberg_marquardt", "solve", "assembly_modes", "follow", "canonical", "rank_mobility", "assemble",
+__all__ = ["levenberg_marquardt", "solve", "complete_guess", "guess_columns", "assembly_modes", "canonical",
+           "rank_mobility", "assemble",
            "actuation_mobility", "resolve_actuated", "BLOCK", "PARALLEL_MIN"]
 
 #: configurations per block of the solver (a block's working arrays stay in cache)
 BLOCK = 1024
+#: iterations of a partial guess's completion (:func:`complete_guess`: a least-squares problem, it never
+#: reaches tol; a dozen damped steps bring the unnamed coordinates to the named ones' branch)
+COMPLETION_ITER = 12
 #: batches from this size are solved block by block on every core (the engines' default threads)
 PARALLEL_MIN = 4096
 
@@ -159,7 +167,10 @@ def levenberg_marquardt(lm: LoopModel, q0, cols: Sequence[int], tol: float = 1e-
 
     from q0 (..., nq), at most ``max_iter`` trials per sample.  Returns (q, |Φ|∞, iterations,
     converged, stalled) with stalled = |JᵀΦ| ≪ |J| |Φ| at |Φ|∞ > tol: a least-squares local
-    minimum, i.e. no assembly from this start.  ``fast``: None (default) runs the compiled
+    minimum, i.e. no assembly from this start.  It iterates on the unit model
+    (:func:`~linkwork.loops.scaling.unit_model`: lengths over the mechanism's scale s), so |Φ|∞
+    and ``tol`` are in units of s and the iterates do not depend on the mechanism's units; the
+    coordinates outside ``cols`` come back exactly as given.  ``fast``: None (default) runs the compiled
     iteration where it applies (a numeric model, Numba), False the NumPy reference on the
     reference engine, True requires the compiled one — the same iterates to rounding.
 
@@ -170,7 +181,8 @@ def levenberg_marquardt(lm: LoopModel, q0, cols: Sequence[int], tol: float = 1e-
     (True, True, False)
     """
     cols = [int(c) for c in cols]
-    q = np.array(q0, dtype=float, copy=True)
+    user_lm, lm = lm, unit_model(lm)              # iterate in units of the mechanism's length scale
+    q = to_unit(user_lm, q0)
     batch, nq = q.shape[:-1], q.shape[-1]
     compiled = use_compiled(lm, fast, q)
     qf = q.reshape(-1, nq)
@@ -181,6 +193,9 @@ def levenberg_marquardt(lm: LoopModel, q0, cols: Sequence[int], tol: float = 1e-
     block = compiled_solve_block if compiled else _reference_solve_block
     _over_blocks(N, lambda lo, hi: block(lm, qf, out, lo, hi, cols, tol, max_iter), compiled)
     r, it, grad = (x.reshape(batch) for x in out)
+    q = from_unit(user_lm, q)
+    fixed = [c for c in range(nq) if c not in set(cols)]
+    q[..., fixed] = np.asarray(q0, dtype=float)[..., fixed]       # the held coordinates exactly as given
     conv = r <= tol
     stalled = ~conv & (grad < 1e-6)
     if not batch:                     # one configuration: NumPy scalars
@@ -222,7 +237,7 @@ def rank_mobility(lm: LoopModel, q=None, tol: float = 1e-8):
     qa, ok = assemble(lm, q)
     if lm.n_constraints == 0:
         return lm.tree.nq, 0, qa, ok
-    s = np.linalg.svd(lm.phi_q(qa), compute_uv=False)
+    s = np.linalg.svd(unit_model(lm).phi_q(to_unit(lm, qa)), compute_uv=False)
     rank = int(np.sum(s > tol * max(1.0, s[0])))
     return lm.tree.nq - rank, rank, qa, ok
 
@@ -290,13 +305,16 @@ def solve(mechanism, actuated: Mapping, guess=None, *, tol: float = 1e-12, max_i
     (a batch, shapes broadcast); ``guess`` is None (the mechanism's ``home``), a mapping
     of joint names, a previous :class:`~linkwork.loops.LoopSolution` or a full coordinate
     array; it selects the assembly mode — a previous solution of nearby inputs (a warm
-    start along a trajectory) typically converges in 2 iterations.  Damped Newton
+    start along a trajectory) typically converges in 2 iterations.  A mapping that names
+    only some passive coordinates means "near these": the others are completed with the
+    named ones held (:func:`complete_guess`) before all are released.  Damped Newton
     (:func:`levenberg_marquardt`) per sample:
 
         (Φ_pᵀ Φ_p + μ D) Δq_p = −Φ_pᵀ Φ
 
     Each sample converges on its own (its μ, its iteration count) and leaves the batch
-    when |Φ|∞ ≤ ``tol``.  ``fast``: None (default) evaluates Φ and Φ_q with the compiled
+    when |Φ|∞ ≤ ``tol`` (rows in units of the mechanism's length scale: the unit residual,
+    :mod:`linkwork.loops.scaling`).  ``fast``: None (default) evaluates Φ and Φ_q with the compiled
     engine when the mechanism is numeric and Numba is installed, False with the NumPy
     reference (the same iterates to rounding), True requires the compiled engine.
 
@@ -318,10 +336,52 @@ def solve(mechanism, actuated: Mapping, guess=None, *, tol: float = 1e-12, max_i
     batch = np.broadcast_shapes(qa.shape[:-1], g.shape[:-1])
     q0 = np.array(np.broadcast_to(g, batch + (lm.tree.nq,)), dtype=float)
     q0[..., list(lm.actuated)] = np.broadcast_to(qa, batch + (len(lm.actuated),))
+    q0, it0 = complete_guess(lm, q0, guess, tol, max_iter, fast)
     q, r, it, conv, stalled = levenberg_marquardt(lm, q0, lm.passive, tol, max_iter, fast)
+    it = it + it0
     if raise_on_failure and not np.all(conv):
         raise _failure(lm, qa, r, it, conv, stalled, tol)
     return LoopSolution(lm, q, r, it, conv)
+
+
+def guess_columns(lm: LoopModel, guess: Mapping) -> list:
+    """The tree coordinates (columns of q) that a guess mapping names (a multi-coordinate joint: all its
+    coordinates; a cut joint names none).
+
+    >>> from linkwork.mechanisms.parallel import three_rps
+    >>> guess_columns(three_rps(0.7, 1.0).compile(), {"theta1": 1.2, "s1": [0, 0, 0]})
+    [0, 6, 7, 8]
+    """
+    by_joint = {j.name: j.coord_names for j in lm.tree_joints if j.dof > 1}
+    cols: set = set()
+    for k in guess:
+        names = (k,) if k in lm.q_names else by_joint.get(k, ())
+        cols.update(lm.q_names.index(n) for n in names)
+    return sorted(cols)
+
+
+def complete_guess(lm: LoopModel, q0, guess, tol: float, max_iter: int, fast=None):
+    """(q0, iterations): a guess mapping that names only some passive coordinates is completed first —
+    the named ones held at their guessed values (as if actuated) while the others are solved in the
+    least-squares sense, min |Φ|² over the unnamed q_p — so that releasing them all then converges to
+    the assembly mode nearest to the named values, not to whatever the unnamed zeros/home select.
+    A guess that is not a mapping, or names all or none of the passive coordinates, is unchanged.
+
+    >>> from linkwork.mechanisms.parallel import three_rps
+    >>> lm = three_rps(0.7, 1.0).compile()
+    >>> q0 = lm.guess_vector({"theta1": 1.2, "theta2": 1.3, "theta3": 0.2, "l1": 1.2, "l2": 1.0, "l3": 0.8})
+    >>> q1, it = complete_guess(lm, q0, {"theta1": 1.2, "theta2": 1.3, "theta3": 0.2}, 1e-12, 60)
+    >>> q1[[0, 2, 4]].tolist(), bool(abs(lm.phi(q1)).max() < abs(lm.phi(q0)).max())   # θ held, Φ reduced
+    ([1.2, 1.3, 0.2], True)
+    """
+    if not isinstance(guess, Mapping):
+        return q0, 0
+    named = set(guess_columns(lm, guess))
+    free = [c for c in lm.passive if c not in named]
+    if not free or len(free) == len(lm.passive):
+        return q0, 0
+    q1, _, it, _, _ = levenberg_marquardt(lm, q0, free, tol, min(max_iter, COMPLETION_ITER), fast)
+    return q1, it
 
 
 def _wrap(x):
@@ -363,8 +423,11 @@ def canonical(lm: LoopModel, q: np.ndarray) -> np.ndarray:
 
 
 def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: int = 0,
-                   tol: float = 1e-12, max_iter: int = 80) -> list:
+                   tol: float = 1e-12, max_iter: int = 80, method: str = "multistart") -> list:
     """All real assembly modes found for one set of actuated values (a list of LoopSolution).
+
+    ``method="homotopy"``: every mode by polynomial homotopy, with a report of how every path ended
+    (:func:`linkwork.loops.polynomial.homotopy_modes`; small systems only, see docs/homotopy.md).
 
     ``n_starts`` seeded random passive starts are solved in one batch; converged
     ones are deduplicated by the pose of every body (so two coordinate
@@ -378,7 +441,12 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: i
     >>> sorted(round(float(s.q["s"]), 9) for s in modes)                      # the slider right or left
     [-2.0, 4.0]
     """
+    if method not in ("multistart", "homotopy"):
+        raise InputError(f"assembly_modes: method must be 'multistart' or 'homotopy', got {method!r}")
     lm = resolve_actuated(mechanism, actuated)
+    if method == "homotopy":
+        from .polynomial import homotopy_modes
+        return homotopy_modes(mechanism, actuated, seed=seed)
     qa = lm.actuated_values(actuated, "actuated")
     if qa.ndim != 1:
         raise InputError("assembly_modes takes one set of actuated values (scalars), not a batch")
@@ -398,76 +466,3 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: i
             modes.append(i)
     qm, r, it, conv, _ = levenberg_marquardt(lm, q[modes], lm.passive, tol, 5)      # polish and verify
     return [LoopSolution(lm, qm[k], r[k], it[k], conv[k]) for k in range(len(modes)) if conv[k]]
-
-
-# ----------------------------------------------------------------------------- follow
-def _follow_check(lm, q, out_q, state, k, sing_tol, jump, fast):
-    """The reason to stop at step k (a singularity, a branch point, a jump), or None; updates ``state``."""
-    pas = list(lm.passive)
-    Jp = lm.phi_q(q, pas, fast=fast)
-    if state.get("U0") is None:
-        state["U0"] = np.linalg.svd(Jp)[0][:, :len(pas)]
-    s = np.linalg.svd(Jp, compute_uv=False)
-    smin = s[-1] / max(s[0], 1e-300) if s.size else np.inf
-    sign = np.sign(np.linalg.det(state["U0"].T @ Jp)) if pas else 1.0
-    if smin < sing_tol:
-        return f"singularity at step {k}: σ_min(Φ_p)/σ_max = {smin:.3g}"
-    if state.get("sign") is not None and sign != state["sign"]:
-        return f"the path crosses a singularity (branch point) between steps {k - 1} and {k}: det Φ_p changes sign"
-    if len(out_q) >= 2:
-        d_now = np.abs(q[pas] - out_q[-1][pas]).max()
-        d_before = np.abs(out_q[-1][pas] - out_q[-2][pas]).max()
-        if d_now > jump * max(d_before, 1e-9):
-            return f"jump in the passive coordinates at step {k} ({d_now:.3g} vs {d_before:.3g}): a branch switch"
-    state["sign"] = sign
-    return None
-
-
-def follow(mechanism, path: Mapping, guess=None, *, tol: float = 1e-12, sing_tol: float = 1e-6,
-           jump: float = 5.0, fast: bool | None = None) -> LoopSolution:
-    """Follow one assembly mode along a path of actuated values (arrays of shape (T,)).
-
-    Each step starts from the previous solution extrapolated linearly.  The walk
-    stops with a :class:`~linkwork.loops.SingularityWarning` — and returns the steps before
-    it, ``stopped_at`` their count — where Φ_p becomes singular (σ_min below ``sing_tol``),
-    where the sign of det(U₀ᵀ Φ_p) flips (the path crossed a singularity or branch point
-    between two steps), where the step in q_p is ``jump`` times larger than the previous one
-    (a branch switch), or where no assembly is found (the path left the workspace).
-    ``fast`` as in :func:`solve`.  (One step at a time, with an SVD per step; for many
-    samples of a smooth path, :func:`solve` with the previous samples' solutions as the
-    guess is the batched warm start.)
-
-    >>> import numpy as np
-    >>> from linkwork.mechanisms.parallel import slider_crank
-    >>> sol = follow(slider_crank(1.0, 3.0), {"theta": np.linspace(0.0, np.pi, 7)})
-    >>> sol.stopped_at, sol.q["s"][[0, -1]].round(12).tolist()
-    (None, [4.0, 2.0])
-    """
-    lm = resolve_actuated(mechanism, path)
-    qa = lm.actuated_values(path, "path")
-    if qa.ndim != 2:
-        raise InputError("follow takes a path: arrays of shape (T,) for every actuated joint")
-    q_prev = lm.guess_vector(guess)
-    if q_prev.ndim != 1:
-        q_prev = q_prev.reshape(-1, lm.tree.nq)[0]
-    out_q, out_r, out_it, state, reason = [], [], [], {}, None
-    for k in range(qa.shape[0]):
-        q0 = out_q[-1] + (out_q[-1] - out_q[-2]) if len(out_q) >= 2 else (out_q[-1] if out_q else q_prev).copy()
-        q0[list(lm.actuated)] = qa[k]
-        q, r, it, conv, _ = levenberg_marquardt(lm, q0, lm.passive, tol, 60, fast)
-        if not conv:
-            reason = (f"no assembly at step {k} (|Φ|∞ = {r:.3g}): the path leaves the workspace, "
-                      "typically just past a singularity")
-            break
-        reason = _follow_check(lm, q, out_q, state, k, sing_tol, jump, fast)
-        if reason is not None:
-            break
-        out_q.append(q)
-        out_r.append(r)
-        out_it.append(it)
-    if reason is not None:
-        warnings.warn(f"follow stopped: {reason}; returning the {len(out_q)} steps before it", SingularityWarning,
-                      stacklevel=2)
-    qs = np.array(out_q).reshape(-1, lm.tree.nq)
-    return LoopSolution(lm, qs, np.array(out_r, dtype=float), np.array(out_it, dtype=int),
-                        np.ones(len(out_q), dtype=bool), None if reason is None else len(out_q))
