@@ -46,7 +46,7 @@ FLOOR_OF = {
     "kinematics": "kinematics", "points": "kinematics", "jacobians": "kinematics", "platform": "kinematics",
     "symbolic": "kinematics", "framemotion": "kinematics", "frames": "kinematics",
     # engines: batch driver, SymPy -> code printers, the numpy / generic / generated engines
-    "engines": "engines", "fast": "engines", "compiled": "engines", "codegen": "engines",
+    "engines": "engines", "fast": "engines", "compiled": "engines", "codegen": "engines", "homotopy": "engines",
     # loops: mechanisms, closure, solver, motion, singularities, mobility
     "loops": "loops", "mobility": "loops",
     # io: files in and out, bridges to other libraries, the shipped mechanisms, testing helpers

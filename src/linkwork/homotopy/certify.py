@@ -1,0 +1,84 @@
+"""Smale's α-test for a square polynomial system, with the Shub–Smale bound on γ.
+
+For F: ℂⁿ → ℂⁿ and a point x with DF(x) invertible (Smale 1986; Blum, Cucker, Shub & Smale,
+*Complexity and Real Computation*, 1998, ch. 8; Hauenstein & Sottile, *alphaCertified*, ACM TOMS 2012):
+
+    β(F, x) = ‖DF(x)⁻¹ F(x)‖                           (the Newton step),
+    γ(F, x) = sup_{k≥2} ‖DF(x)⁻¹ D^kF(x) / k!‖^{1/(k−1)},
+    α(F, x) = β · γ.
+
+If α < α₀ = (13 − 3√17)/4 ≈ 0.1577, x is an approximate zero: Newton's iterates from x converge
+quadratically to a zero ξ with ‖x − ξ‖ ≤ 2β.  γ is not computed but bounded above by the
+polynomial bound of Shub & Smale (*Complexity of Bézout's theorem I*, 1993):
+
+    γ(F, x) ≤ μ(F, x) · D^{3/2} / (2 ‖x‖₁),   ‖x‖₁ = √(1 + ‖x‖²),   D = max d_i,
+    μ(F, x) = max(1, ‖F‖ · ‖DF(x)⁻¹ · diag(√d_i ‖x‖₁^{d_i − 1})‖),
+
+with ‖F‖ the Bombieri–Weyl norm, ‖F_i‖² = Σ_α |c_α|² α! (d_i − |α|)! / d_i!.  A larger γ only makes
+the test stricter, so "certified" stays true with the bound.
+
+Real solutions: for a system with real coefficients, a test passed at a *real* point x means ξ is
+real (Newton's iterates from a real point stay real), so real solutions are tested at Re(x).
+Limits: the arithmetic is floating point (complex128), not interval or exact rational arithmetic as in
+alphaCertified — the test is a strong numerical certificate, not a computer proof.
+
+>>> import numpy as np
+>>> from linkwork.homotopy.system import PolySystem
+>>> F = PolySystem(np.array([[2], [0]]), np.array([[1.0, -4.0]]))        # x² − 4
+>>> a = alpha_test(F, np.array([[2.0 + 1e-9], [2.5]]))
+>>> a["certified"].tolist(), bool(a["beta"][0] < 1e-8)
+([True, False], True)
+"""
+
+from __future__ import annotations
+
+from math import factorial, sqrt
+
+import numpy as np
+
+from .system import PolySystem
+from .tracker import batched_solve
+
+__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm"]
+
+#: Smale's constant: α < ALPHA_0 makes x an approximate zero
+ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0
+
+
+def bombieri_weyl_norm(F: PolySystem) -> float:
+    """‖F‖ = √(Σ_i Σ_α |c_iα|² α! (d_i − |α|)! / d_i!) of group 0 of ``F``.
+
+    >>> F = PolySystem(np.array([[2, 0], [1, 1], [0, 0]]), np.array([[1.0, 2.0, -1.0]]))  # x² + 2xy − 1
+    >>> round(bombieri_weyl_norm(F) ** 2, 12)                        # 1 + 4·(1!1!0!/2!) + 1·(2!/2!)
+    4.0
+    """
+    E, C, d = F.exponents, F.coefficients[0], F.degrees
+    fact = np.array([[float(np.prod([factorial(int(e)) for e in row]))] for row in E])[:, 0]
+    total = 0.0
+    for i in range(F.n_eqs):
+        w = fact * np.array([factorial(int(d[i] - s)) if s <= d[i] else 0 for s in E.sum(1)]) / factorial(int(d[i]))
+        total += float(np.sum(np.abs(C[i]) ** 2 * w))
+    return sqrt(total)
+
+
+def alpha_test(F: PolySystem, x) -> dict:
+    """Smale's α-test at points x (k, n) of the square system ``F`` (group 0): a dict of arrays
+    ``alpha``, ``beta``, ``gamma`` (the upper bound), ``certified`` (α < ALPHA_0) and ``radius``
+    (2β: the zero lies within it)."""
+    x = np.atleast_2d(np.asarray(x, dtype=complex))
+    f, J = F.evaluate(x, None)
+    d = F.degrees.astype(float)
+    D = float(d.max())
+    beta = np.linalg.norm(batched_solve(J, f), axis=1)
+    n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
+    scaling = np.sqrt(d)[None, :] * n1[:, None] ** (d[None, :] - 1.0)         # (k, n)
+    try:
+        Jinv = np.linalg.inv(J)
+    except np.linalg.LinAlgError:
+        Jinv = np.linalg.pinv(J)
+    op = np.linalg.norm(Jinv * scaling[:, None, :], ord=2, axis=(1, 2))
+    mu = np.maximum(1.0, bombieri_weyl_norm(F) * op)
+    gamma = mu * D ** 1.5 / (2.0 * n1)
+    alpha = beta * gamma
+    ok = np.isfinite(alpha) & (alpha < ALPHA_0)
+    return {"alpha": alpha, "beta": beta, "gamma": gamma, "certified": ok, "radius": 2.0 * beta}

@@ -1,0 +1,187 @@
+"""All isolated solutions of a square (or squared-up) polynomial system, with honest counts.
+
+:func:`solve_polynomials` squares the system up if it has more equations than unknowns
+(F̃_i = F_i + Σ_j A_ij F_{n+j}, A a seeded random *real* matrix, so real systems stay real; every
+root of F is a root of F̃, and an end point is kept only if it satisfies all of F), normalises each
+equation (largest coefficient 1: the answer does not depend on the units), tracks the D = Π d_i paths
+of the total-degree homotopy (:mod:`linkwork.homotopy.tracker`) for every coefficient set in one batch,
+and ends each path with Newton's method on F̃ at t = 0 (the simple endgame: no power series or Cauchy
+integrals, so a singular end point is found to about the square root of the working precision).
+
+Every path is accounted for in :class:`HomotopyResult.counts`: ``paths`` = ``finite_paths`` +
+``extraneous`` (roots of the squared-up system that are not roots of F) + ``at_infinity`` + ``failed``.  Finite end points are merged into distinct solutions; two paths ending
+at one *nonsingular* solution are path jumping (``path_jumps``).  ``complete`` is True only when no path
+failed and none jumped — then, with probability one over γ, every isolated solution is listed.
+
+>>> import numpy as np
+>>> from linkwork.homotopy.system import PolySystem
+>>> E = np.array([[2, 0], [0, 2], [1, 0], [0, 1], [0, 0]])
+>>> C = np.array([[1, 1, 0, 0, -1], [1, 0, 0, 0, -0.25]])          # x² + y² = 1, x² = 1/4
+>>> r = solve_polynomials(PolySystem(E, C))
+>>> r.counts["paths"], r.counts["finite"], r.counts["real"], r.complete, bool(r.certified.all())
+(4, 4, 4, True, True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from .certify import alpha_test
+from .system import PolySystem
+from .tracker import ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, start_solutions, track_paths
+
+__all__ = ["HomotopyResult", "solve_polynomials", "square_up", "normalise_rows"]
+
+
+@dataclass(frozen=True)
+class HomotopyResult:
+    """The distinct finite solutions of one coefficient set, and how every path ended.
+
+    ``solutions`` (k, n) complex; ``real`` (k,) whether |Im x| ≤ ``real_tol`` (1 + ‖x‖) (those rows are
+    then real, polished by real Newton); ``singular`` (k,) whether DF is numerically singular there
+    (σ_min/σ_max < ``singular_tol``); ``multiplicity`` (k,) how many paths ended there; ``residuals``
+    (k,) ‖F(x)‖∞ of the normalised system; ``certified`` (k,) Smale's α-test passed (real nonsingular
+    solutions of a real system, tested at the real point; False otherwise) and ``alpha`` (k,) its α; ``counts`` a dict:
+    paths, finite_paths, at_infinity, failed, extraneous, finite (distinct), real, singular, path_jumps, certified;
+    ``complete`` whether every path ended cleanly (finite or at infinity) without path jumping."""
+
+    solutions: np.ndarray
+    real: np.ndarray
+    singular: np.ndarray
+    multiplicity: np.ndarray
+    residuals: np.ndarray
+    certified: np.ndarray
+    alpha: np.ndarray
+    counts: dict = field(default_factory=dict)
+    complete: bool = False
+
+
+def normalise_rows(C: np.ndarray) -> np.ndarray:
+    """C (B, m, T) with every row divided by its largest |coefficient| (a zero row left as it is)."""
+    s = np.abs(C).max(-1, keepdims=True)
+    return C / np.where(s > 0, s, 1.0)
+
+
+def square_up(F: PolySystem, seed: int = 0) -> PolySystem:
+    """F itself if square, else n equations F_i + Σ_j A_ij F_{n+j} (A seeded, real, standard normal)."""
+    m, n = F.n_eqs, F.n_vars
+    if m < n:
+        raise InputError(f"the polynomial system has {m} equations in {n} unknowns: its solutions are not "
+                         "isolated (a positive-dimensional set); homotopy here needs at least as many equations")
+    if m == n:
+        return F
+    order = np.argsort(-F.degrees, kind="stable")
+    C = F.coefficients[:, order]
+    A = np.random.default_rng(seed).standard_normal((n, m - n))
+    return PolySystem(F.exponents, C[:, :n] + np.einsum("ij,bjt->bit", A, C[:, n:]))
+
+
+def _newton(F: PolySystem, x, group, iters: int = 8):
+    for _ in range(iters):
+        f, J = F.evaluate(x, group)
+        x = x - batched_solve(J, f)
+    return x
+
+
+def _cluster(x, tol):
+    """Labels (N,) grouping points closer than tol (1 + ‖x‖) (greedy, in order)."""
+    labels = -np.ones(len(x), np.int64)
+    k = 0
+    for i in range(len(x)):
+        if labels[i] >= 0:
+            continue
+        near = np.linalg.norm(x - x[i], axis=1) <= tol * (1.0 + np.linalg.norm(x[i]))
+        labels[near & (labels < 0)] = k
+        k += 1
+    return labels
+
+
+def _end_points(Fsq: PolySystem, X, status, patch, opts):
+    """(x (k, n) finite end points after Newton, fin (k,) residual ok, at_inf count) of the paths that
+    reached t = 0 (or stopped in the endgame): Newton on [F^h; a·X − 1] at t = 0, then X₀ ≈ 0 (relative
+    to ‖X‖, below ``infinity_tol``) is a point at infinity, else x = X[1:]/X₀ polished by Newton on F."""
+    cand = (status == REACHED) | (status == ENDGAME)
+    Xe = X[cand]
+    hom = (Fsq, Fsq.degrees.astype(float), 1.0, patch)
+    for _ in range(8 if len(Xe) else 0):
+        H, HX, _ = homotopy_eval(*hom, Xe, np.zeros(len(Xe)), None)
+        Xe = Xe - batched_solve(HX, H)
+    inf = np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xe = Xe[~inf, 1:] / Xe[~inf, :1]
+    xe = _newton(Fsq, xe, None) if len(xe) else xe
+    far = ~(np.linalg.norm(xe, axis=1) <= 1.0 / opts["infinity_tol"])       # Newton ran off: at infinity
+    xe = xe[~far]
+    res = np.abs(Fsq.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else np.zeros(0)
+    return xe, res, int(inf.sum()) + int(far.sum())
+
+
+def _one_group(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts) -> HomotopyResult:
+    """The result of one coefficient set from its paths' end points X and statuses."""
+    N = len(X)
+    xe, res, at_inf = _end_points(Fsq, X, status, patch, opts)
+    at_inf += int(np.sum(status == INFINITY))
+    bound = opts["residual_tol"] * (1 + np.linalg.norm(xe, axis=1)) ** Fsq.degrees.max()
+    full = np.abs(Ffull.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else res
+    ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
+    fin = ended & (full <= bound)                               # ... and of F itself
+    xf = xe[fin]
+    labels = _cluster(xf, opts["merge_tol"]) if len(xf) else np.zeros(0, np.int64)
+    k = int(labels.max()) + 1 if len(xf) else 0
+    sols = np.array([xf[labels == j][0] for j in range(k)]).reshape(k, Fsq.n_vars)
+    mult = np.bincount(labels, minlength=k) if k else np.zeros(0, np.int64)
+    _, J = Fsq.evaluate(sols, None) if k else (None, np.zeros((0, Fsq.n_vars, Fsq.n_vars)))
+    sv = np.linalg.svd(J, compute_uv=False) if k else np.zeros((0, Fsq.n_vars))
+    singular = sv[:, -1] <= opts["singular_tol"] * np.maximum(sv[:, 0], 1e-300) if k else np.zeros(0, bool)
+    real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
+    real_coeffs = not np.any(Fsq.coefficients.imag)
+    polish = real & ~singular & real_coeffs              # real Newton only makes sense for a real system
+    if polish.any():
+        sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), None, 3).real
+    alpha = np.full(k, np.inf)
+    cert = np.zeros(k, bool)
+    if polish.any():
+        a = alpha_test(Fsq, sols[polish].real)
+        alpha[polish], cert[polish] = a["alpha"], a["certified"]
+    resid = np.abs(Ffull.evaluate(sols, None, jacobian=False)[0]).max(1) if k else np.zeros(0)
+    jumps = int(np.sum(mult[~singular] - 1)) if k else 0
+    failed = N - int(ended.sum()) - at_inf
+    counts = dict(paths=N, finite_paths=int(fin.sum()), at_infinity=at_inf, failed=failed,
+                  extraneous=int(ended.sum() - fin.sum()), finite=k,
+                  real=int(real.sum()), singular=int(singular.sum()), path_jumps=jumps, certified=int(cert.sum()))
+    return HomotopyResult(sols, real, singular, mult, resid, cert, alpha, counts, failed == 0 and jumps == 0)
+
+
+def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = None, tol: float = 1e-10,
+                      residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
+                      merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000,
+                      max_paths: int = 20000):
+    """All isolated solutions of ``F`` by the total-degree homotopy: a :class:`HomotopyResult`, or a list
+    of them when ``F`` has several coefficient sets (groups, all tracked in one batch).
+
+    ``seed`` fixes γ (unless ``gamma`` is given) and the squaring-up matrix; the other tolerances are on
+    the normalised system in the caller's (dimensionless) variables.  A total degree above ``max_paths``
+    raises InputError (this NumPy tracker holds every path in memory)."""
+    Fn = PolySystem(F.exponents, normalise_rows(F.coefficients))
+    Fsq = square_up(Fn, seed)
+    Fsq = PolySystem(Fsq.exponents, normalise_rows(Fsq.coefficients))
+    rng = np.random.default_rng(seed)
+    g = np.exp(2j * np.pi * rng.random()) if gamma is None else complex(gamma)
+    D = int(np.prod(Fsq.degrees.astype(float)))
+    if D * Fsq.n_groups > max_paths:
+        raise InputError(f"the total-degree homotopy needs {D} paths per system (degrees {Fsq.degrees.tolist()}), "
+                         f"{D * Fsq.n_groups} in all, more than max_paths={max_paths}: too large for this version "
+                         "(see docs/homotopy.md)")
+    starts = start_solutions(Fsq.degrees)
+    B, D = Fsq.n_groups, len(starts)
+    tr = track_paths(Fsq, np.tile(starts, (B, 1)), g, np.repeat(np.arange(B), D), seed=seed, tol=tol,
+                     infinity_tol=infinity_tol, max_steps=max_steps)
+    opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
+                infinity_tol=infinity_tol)
+    out = [_one_group(Fsq.group(b), Fn.group(b), tr.X[b * D:(b + 1) * D], tr.status[b * D:(b + 1) * D],
+                      tr.patch, opts)
+           for b in range(B)]
+    return out[0] if B == 1 else out

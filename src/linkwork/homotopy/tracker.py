@@ -1,0 +1,209 @@
+"""Path tracking for the total-degree homotopy with the gamma trick, batched over paths.
+
+Target F (n polynomials, degrees d_i, in n unknowns), start system G_i(x) = x_i^{d_i} − 1 with
+its D = Π d_i known roots (products of roots of unity), and
+
+    H(x, t) = (1 − t) · F(x) + t · γ · G(x),      γ a random complex number, |γ| = 1,
+
+tracked from t = 1 (x a root of G) to t = 0 (a root of F or a path to infinity).  For all γ outside
+a finite set of real curves — so with probability one — the paths are smooth for t ∈ (0, 1] and
+every isolated root of F is the end of at least one path (Sommese & Wampler, *The Numerical
+Solution of Systems of Polynomials*, 2005, §8.4; Bates, Hauenstein, Sommese & Wampler,
+*Numerically Solving Polynomial Systems with Bertini*, 2013, ch. 2).
+
+The paths are tracked in projective coordinates X = (X₀, X₁, …, X_n), x = X[1:]/X₀, on a random
+affine patch a · X = 1 (Bertini's and HomotopyContinuation.jl's choice): F_i^h(X) = X₀^{d_i} F_i(X[1:]/X₀),
+G_i^h = X_i^{d_i} − X₀^{d_i}, and the square system [(1 − t) F^h + t γ G^h; a · X − 1] in n + 1 unknowns.
+A path to infinity then stays bounded and ends at X₀ = 0 instead of overflowing.
+
+Each step: a fourth-order Runge–Kutta predictor on the Davidenko equation
+dX/dt = −H_X⁻¹ H_t (H_t = [γ G^h − F^h; 0]), then at most ``corrector_iters`` Newton corrections
+X ← X − H_X⁻¹ H at the new t.  A step is accepted when the corrections converge
+(‖ΔX‖ ≤ ``tol`` ‖X‖), shrink (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖, the path-jumping guard) and the first one is
+small (≤ ``max_correction`` ‖X‖); the step h then grows ×2 after 3 accepted steps (up to
+``max_step``), a rejected step halves it.  Status per path: REACHED (t = 0); INFINITY (t below
+``endgame_t`` with |X₀| < ``infinity_tol`` ‖X‖); ENDGAME (h fell below ``min_step`` once t <
+``endgame_t``: the usual sign of a singular end point, left to the caller's Newton step); FAILED (h below
+``min_step`` earlier, or ``max_steps`` steps).
+
+>>> import numpy as np
+>>> from linkwork.homotopy.system import PolySystem
+>>> E = np.array([[2], [0]]); F = PolySystem(E, np.array([[1.0, -4.0]]))      # x² − 4
+>>> r = track_paths(F, start_solutions([2]), gamma=np.exp(0.7j))
+>>> sorted(np.round(r.x[:, 0].real, 10).tolist()), r.status.tolist()            # both REACHED
+([-2.0, 2.0], [1, 1])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .system import PolySystem, monomials
+
+__all__ = ["TrackResult", "start_solutions", "track_paths", "homotopy_eval", "batched_solve",
+           "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
+
+TRACKING, REACHED, INFINITY, ENDGAME, FAILED = 0, 1, 2, 3, 4
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """Where each path ended: ``X`` (N, n + 1) projective (X₀ ≈ 0: at infinity; else x = X[1:] / X₀),
+    ``t`` (N,), ``status`` (N,) (REACHED, ENDGAME, FAILED), ``steps`` and ``rejected`` (N,) counts,
+    ``gamma`` the γ used, ``patch`` the affine patch a (a · X = 1)."""
+
+    X: np.ndarray
+    t: np.ndarray
+    status: np.ndarray
+    steps: np.ndarray
+    rejected: np.ndarray
+    gamma: complex
+    patch: np.ndarray
+
+    @property
+    def x(self) -> np.ndarray:
+        """The affine end points X[1:] / X₀ (N, n) (inf/nan at infinity)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.X[:, 1:] / self.X[:, :1]
+
+
+def start_solutions(degrees) -> np.ndarray:
+    """The D = Π d_i roots (D, n) of G_i = x_i^{d_i} − 1: every combination of d_i-th roots of unity.
+
+    >>> start_solutions([2, 1]).real.round(12).tolist()
+    [[1.0, 1.0], [-1.0, 1.0]]
+    """
+    degrees = [int(d) for d in degrees]
+    if any(d < 1 for d in degrees):
+        raise InputError(f"start_solutions: every degree must be at least 1, got {degrees}")
+    roots = [np.exp(2j * np.pi * np.arange(d) / d) for d in degrees]
+    grid = np.meshgrid(*roots, indexing="ij")
+    return np.stack([g.ravel() for g in grid], -1)
+
+
+def batched_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A⁻¹ b for stacks A (N, n, n), b (N, n); an exactly singular A gets its least-squares answer."""
+    try:
+        return np.linalg.solve(A, b[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return np.stack([np.linalg.lstsq(a, v, rcond=None)[0] for a, v in zip(A, b)])
+
+
+def projective_eval(F: PolySystem, X, group):
+    """(F^h (N, m), ∂F^h/∂X (N, m, n+1)): the homogenised system F_i^h(X₀, X) = X₀^{d_i} F_i(X / X₀)
+    at points X = (X₀, X₁, …, X_n) (N, n + 1), term by term (no division by X₀)."""
+    mon, dmon = monomials(F.exponents, X[:, 1:])
+    p = np.maximum(F.degrees[:, None] - F.exponents.sum(1)[None, :], 0)                 # (m, T)
+    X0 = X[:, 0][:, None, None]
+    P0, dP0 = X0 ** p[None], p[None] * X0 ** np.maximum(p - 1, 0)[None]
+    C = F.coefficients[0][None] if group is None or F.n_groups == 1 else F.coefficients[np.asarray(group)]
+    CP = C * P0
+    f = np.einsum("nmt,nt->nm", CP, mon)
+    J = np.empty(f.shape + (X.shape[1],), dtype=complex)
+    J[..., 0] = np.einsum("nmt,nt->nm", C * dP0, mon)
+    J[..., 1:] = np.einsum("nmt,ntj->nmj", CP, dmon)
+    return f, J
+
+
+def homotopy_eval(F: PolySystem, d: np.ndarray, gamma: complex, patch: np.ndarray, X, t, group):
+    """(H (N, n+1), H_X (N, n+1, n+1), H_t (N, n+1)) of H = [(1 − t) F^h + t γ G^h; a·X − 1] at points X,
+    times t, with G_i^h = X_i^{d_i} − X₀^{d_i} and the affine patch a·X = 1."""
+    f, J = projective_eval(F, X, group)
+    X0, x = X[:, :1], X[:, 1:]
+    G = x ** d - X0 ** d
+    n = x.shape[1]
+    a, b = (1.0 - t)[:, None], (t * gamma)[:, None]
+    H = np.concatenate([a * f + b * G, (X @ patch - 1.0)[:, None]], 1)
+    HX = np.zeros((len(X), n + 1, n + 1), dtype=complex)
+    HX[:, :n] = a[..., None] * J
+    idx = np.arange(n)
+    HX[:, idx, idx + 1] += b * d * x ** np.maximum(d - 1, 0)
+    HX[:, :n, 0] -= b * d * X0 ** np.maximum(d - 1, 0)
+    HX[:, n] = patch
+    Ht = np.concatenate([gamma * G - f, np.zeros((len(X), 1))], 1)
+    return H, HX, Ht
+
+
+def _velocity(hom, X, t, group):
+    _, HX, Ht = homotopy_eval(*hom, X, t, group)
+    return -batched_solve(HX, Ht)
+
+
+def _rk4(hom, X, t, dt, group):
+    k1 = _velocity(hom, X, t, group)
+    k2 = _velocity(hom, X + 0.5 * dt[:, None] * k1, t + 0.5 * dt, group)
+    k3 = _velocity(hom, X + 0.5 * dt[:, None] * k2, t + 0.5 * dt, group)
+    k4 = _velocity(hom, X + dt[:, None] * k3, t + dt, group)
+    return X + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _correct(hom, X, t, group, iters, tol, max_correction):
+    """Newton on H(·, t): (X, ok (N,)) — ok when converged, contracting and the first step small."""
+    ok = np.ones(len(X), bool)
+    done = np.zeros(len(X), bool)
+    prev = None
+    for k in range(iters):
+        H, HX, _ = homotopy_eval(*hom, X, t, group)
+        dX = batched_solve(HX, H)
+        X = X - dX
+        nd = np.linalg.norm(dX, axis=1)
+        scale = np.linalg.norm(X, axis=1)
+        ok &= np.isfinite(nd)
+        if k == 0:
+            ok &= nd <= max_correction * scale
+        else:
+            ok &= done | (nd <= 0.5 * prev)
+        done |= nd <= tol * scale
+        prev = nd
+    return X, ok & done
+
+
+def projective_starts(starts, patch) -> np.ndarray:
+    """X = (1, x) / (a · (1, x)): affine start points (N, n) on the patch a · X = 1."""
+    X = np.concatenate([np.ones((len(starts), 1)), starts], 1)
+    return X / (X @ patch)[:, None]
+
+
+def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int = 0, tol: float = 1e-10,
+                corrector_iters: int = 3, max_correction: float = 0.1, first_step: float = 0.02,
+                max_step: float = 0.1, min_step: float = 1e-14, endgame_t: float = 1e-3,
+                infinity_tol: float = 1e-6, max_steps: int = 20000) -> TrackResult:
+    """Track the paths of H from ``starts`` (N, n) (roots of G) at t = 1 to t = 0 (see the module),
+    in projective coordinates X on a random affine patch (``seed``).  ``group`` (N,): each path's
+    coefficient set of F (default 0)."""
+    starts = np.asarray(starts, dtype=complex)
+    N, n = starts.shape
+    if n != F.n_vars or F.n_eqs != n:
+        raise InputError(f"track_paths needs a square system: {F.n_eqs} equations, {F.n_vars} variables, "
+                         f"starts of width {n}")
+    rng = np.random.default_rng(seed + 7919)
+    patch = rng.standard_normal(n + 1) + 1j * rng.standard_normal(n + 1)
+    hom = (F, F.degrees.astype(float), complex(gamma), patch / np.linalg.norm(patch))
+    X = projective_starts(starts, hom[3])
+    group = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
+    t, h = np.ones(N), np.full(N, first_step)
+    status, steps, rejected, run = (np.zeros(N, np.int64) for _ in range(4))
+    for _ in range(max_steps):
+        a = np.flatnonzero(status == TRACKING)
+        if not len(a):
+            break
+        dt = -np.minimum(h[a], t[a])
+        Xp = _rk4(hom, X[a], t[a], dt, group[a])
+        Xc, ok = _correct(hom, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
+        acc, rej = a[ok], a[~ok]
+        X[acc], t[acc] = Xc[ok], np.where(np.abs(t[acc] + dt[ok]) < 1e-15, 0.0, t[acc] + dt[ok])
+        steps[acc] += 1
+        run[acc] += 1
+        grow = acc[run[acc] >= 3]
+        h[grow], run[grow] = np.minimum(2 * h[grow], max_step), 0
+        h[rej], run[rej], rejected[rej] = 0.5 * h[rej], 0, rejected[rej] + 1
+        status[acc[t[acc] <= 0.0]] = REACHED
+        far = acc[(t[acc] < endgame_t) & (np.abs(X[acc, 0]) < infinity_tol * np.linalg.norm(X[acc], axis=1))]
+        status[far] = INFINITY
+        small = rej[(h[rej] < min_step) & (status[rej] == TRACKING)]
+        status[small] = np.where(t[small] < endgame_t, ENDGAME, FAILED)
+    status[status == TRACKING] = FAILED
+    return TrackResult(X, t, status, steps, rejected, complex(gamma), hom[3])

@@ -1,0 +1,240 @@
+"""The polynomial form of a mechanism's loop closure, derived from the same recursion as Φ.
+
+Φ(q) is the closure rows of :mod:`linkwork.loops.closure` run on the spanning tree's kinematics
+(:meth:`LoopModel.phi` on a SymPy object array: the reference path).  Every revolute coordinate
+enters Φ only through cos q and sin q (joint_transform's R_PM = A + cos q · B + sin q · K), every
+prismatic coordinate linearly (p_PM = p_PJ + u d).  So with, for each passive coordinate,
+
+    revolute  q_k:  (c_k, s_k) for (cos q_k, sin q_k), and the equation c_k² + s_k² − 1 = 0,
+    prismatic q_k:  q_k = L · d_k    (L the mechanism's length scale: d_k is dimensionless),
+
+and the actuated values as parameters (an actuated angle a enters the coefficients as cos a, sin a),
+Φ becomes a polynomial system in (c, s, d) whose coefficients are functions of the parameters —
+nothing in it is written by hand for a mechanism.  Rows that vanish identically (a planar
+mechanism's out-of-plane rows) are dropped, and terms below 1e-12 of their row's largest, both
+measured at typical values (variables 1, actuated lengths L, angles 0.7) — the rounding of rotation
+matrices, cos(π/2) ≈ 6e-17 — are set to zero so that they do not raise the degrees.  Spherical tree joints are three revolute angles in x-y-z order (three (c, s) pairs: still
+polynomial, but one rotation has two angle triples, so each pose is found twice — a unit quaternion
+or Study parameters would avoid that; not done in this version).
+
+>>> from linkwork.mechanisms.parallel import four_bar
+>>> ps = polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile())
+>>> [str(v) for v in ps.variables], [str(p) for p in ps.parameters], ps.degrees.tolist()
+(['c_phi3', 's_phi3', 'c_theta4', 's_theta4'], ['theta2'], [1, 1, 2, 2])
+>>> r, q = homotopy_solve(ps, {"theta2": 0.5})
+>>> r.counts["paths"], r.counts["finite"], r.counts["real"], r.complete
+(4, 2, 2, True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Mapping
+
+import numpy as np
+import sympy
+
+from ..errors import InputError, ModelError
+from ..homotopy import PolySystem, monomial_form, solve_polynomials
+from .errors import NoAssemblyError
+from .loopmodel import LoopModel
+from .results import LoopSolution
+
+__all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
+           "HomotopyModes", "CHOP"]
+
+#: term coefficients below CHOP × the row's largest are rounding, set to zero
+CHOP = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class PolynomialSystem:
+    """A mechanism's closure as polynomials: ``variables`` (SymPy symbols c_/s_ per passive revolute,
+    d_ per passive prismatic, dimensionless), ``parameters`` (one symbol per actuated value, in the
+    mechanism's units), ``equations`` (closure rows, then the circles c² + s² − 1), their monomial form
+    ``exponents`` (T, n) and ``coefficient_exprs`` (m, T), and ``slots``: per passive tree coordinate
+    (column in q, kind "R"/"P", index of its first variable); ``rows``: the row of Φ each closure
+    equation is (the first ``len(rows)`` equations)."""
+
+    loop_model: LoopModel
+    variables: tuple
+    parameters: tuple
+    equations: tuple
+    exponents: np.ndarray
+    coefficient_exprs: np.ndarray
+    slots: tuple
+    coefficient_function: object
+    rows: tuple = ()
+
+    @property
+    def degrees(self) -> np.ndarray:
+        return self.system_at(np.zeros(len(self.parameters)) + 0.3).degrees
+
+    def coefficients(self, values) -> np.ndarray:
+        """C (B, m, T) for actuated values (B, k) or (k,) (``parameters`` order)."""
+        v = np.atleast_2d(np.asarray(values, dtype=float))
+        if v.shape[-1] != len(self.parameters):
+            raise InputError(f"{len(self.parameters)} actuated values needed ({[str(p) for p in self.parameters]}), "
+                             f"got shape {np.shape(values)}")
+        flat = self.coefficient_function(*v.T)
+        m, T = self.coefficient_exprs.shape
+        C = np.stack([np.broadcast_to(np.asarray(c, dtype=complex), (len(v),)) for c in flat], -1)
+        return C.reshape(len(v), m, T)
+
+    def system_at(self, values) -> PolySystem:
+        """The :class:`~linkwork.homotopy.PolySystem` for actuated values (B, k) or (k,)."""
+        return PolySystem(self.exponents, self.coefficients(values))
+
+    def evaluate(self, x, values):
+        """(F (N, m), J (N, m, n)) at points x (N, n) for one set of actuated values (k,)."""
+        return self.system_at(values).evaluate(np.atleast_2d(x))
+
+    def to_q(self, x, values) -> np.ndarray:
+        """Tree coordinates (N, nq) of real points x (N, n): q = atan2(s, c), q = L d; actuated = values."""
+        lm = self.loop_model
+        x = np.real(np.atleast_2d(x))
+        q = np.zeros((len(x), lm.tree.nq))
+        q[:, list(lm.actuated)] = np.asarray(values, dtype=float)
+        for col, kind, k in self.slots:
+            q[:, col] = np.arctan2(x[:, k + 1], x[:, k]) if kind == "R" else lm.scale * x[:, k]
+        return q
+
+    def from_q(self, q) -> np.ndarray:
+        """The variables (N, n) of tree coordinates q (N, nq)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        cols = []
+        for col, kind, _ in self.slots:
+            cols += [np.cos(q[:, col]), np.sin(q[:, col])] if kind == "R" else [q[:, col] / self.loop_model.scale]
+        return np.stack(cols, -1)
+
+
+def _chop(expr, typical: dict):
+    """expr expanded, with the terms whose size at ``typical`` values (variables 1, lengths L, angles 0.7)
+    is below CHOP × the largest set to zero."""
+    terms = sympy.Add.make_args(sympy.expand(expr))
+    mags = [abs(complex(sympy.N(t.xreplace(typical)))) for t in terms]
+    big = max(mags, default=0.0)
+    return sympy.Add(*[t for t, m in zip(terms, mags) if m > CHOP * big])
+
+
+def _symbols(lm: LoopModel):
+    """(q as a SymPy object array, variables, parameters (``actuated_names`` order), sin/cos replacements,
+    slots)."""
+    kinds = lm.coordinate_kinds()
+    q = np.empty(lm.tree.nq, dtype=object)
+    parameters = [sympy.Symbol(f"a{k}", real=True) for k in range(len(lm.actuated))]
+    variables, repl, slots = [], {}, []
+    for i, name in enumerate(lm.q_names):
+        if i in lm.actuated:
+            q[i] = parameters[lm.actuated.index(i)]
+        elif kinds[i] == "R":
+            th = sympy.Symbol(f"_q{i}", real=True)
+            c, s = sympy.Symbol(f"c_{name}"), sympy.Symbol(f"s_{name}")
+            q[i] = th
+            repl[sympy.cos(th)], repl[sympy.sin(th)] = c, s
+            slots.append((i, "R", len(variables)))
+            variables += [c, s]
+        else:
+            d = sympy.Symbol(f"d_{name}")
+            q[i] = lm.scale * d
+            slots.append((i, "P", len(variables)))
+            variables.append(d)
+    return q, variables, parameters, repl, tuple(slots)
+
+
+def polynomial_system(lm: LoopModel) -> PolynomialSystem:
+    """The polynomial closure of a compiled mechanism (see the module): derived from :meth:`LoopModel.phi`
+    on symbols, checked to be polynomial in the variables (ModelError otherwise)."""
+    if lm.tree.is_symbolic:
+        raise InputError("polynomial_system needs a numeric mechanism (no symbolic lengths)")
+    q, variables, parameters, repl, slots = _symbols(lm)
+    rows = lm.phi(q, fast=False)
+    thetas = {sympy.Symbol(f"_q{i}", real=True) for i, _, _ in [s for s in slots if s[1] == "R"]}
+    eqs, kept = [], []
+    kinds = lm.coordinate_kinds()
+    typical = {v: 1.0 for v in variables}
+    typical.update({p: (lm.scale if kinds[i] == "P" else 0.7) for p, i in zip(parameters, lm.actuated)})
+    for i, r in enumerate(rows):
+        e = _chop(sympy.expand(sympy.sympify(r)).xreplace(repl), typical)
+        if e.free_symbols & thetas:
+            raise ModelError(f"closure row {r} is not polynomial in (cos q, sin q) of its angles")
+        if e.free_symbols & set(variables):
+            eqs.append(e)
+            kept.append(i)
+        elif e != 0 and not e.free_symbols:
+            raise ModelError(f"a closure row does not depend on the passive coordinates and is {e} ≠ 0")
+    for _, kind, k in slots:
+        if kind == "R":
+            eqs.append(variables[k] ** 2 + variables[k + 1] ** 2 - 1)
+    named = [sympy.Symbol(n, real=True) for n in lm.actuated_names]
+    eqs = [e.xreplace(dict(zip(parameters, named))) for e in eqs]
+    E, Cx = monomial_form(eqs, variables)
+    fn = sympy.lambdify(named, list(Cx.ravel()), "numpy")
+    return PolynomialSystem(lm, tuple(variables), tuple(named), tuple(eqs), E, Cx, slots, fn, tuple(kept))
+
+
+def homotopy_solve(ps: PolynomialSystem, actuated: Mapping, *, seed: int = 0, max_paths: int = 20000):
+    """(HomotopyResult, q (k, nq)): every isolated solution of the closure for one set of actuated values
+    (a mapping name -> value), and the tree coordinates of the real ones (in ``result.real`` order)."""
+    values = ps.loop_model.actuated_values(actuated, "actuated")
+    if values.ndim != 1:
+        raise InputError("homotopy_solve takes one set of actuated values (scalars), not a batch")
+    r = solve_polynomials(ps.system_at(values), seed=seed, max_paths=max_paths)
+    return r, ps.to_q(r.solutions[r.real], values)
+
+
+class HomotopyModes(list):
+    """The real assembly modes found by homotopy (a list of :class:`~linkwork.loops.LoopSolution`), with
+    ``report``: the path counts of :class:`~linkwork.homotopy.HomotopyResult` plus ``complete``,
+    ``method``, ``modes`` and ``mode_certified`` (one flag per listed mode: Smale's α-test passed), and ``result``."""
+
+    report: dict
+    result: object
+
+
+@lru_cache(maxsize=32)
+def cached_polynomial_system(lm: LoopModel) -> PolynomialSystem:
+    """:func:`polynomial_system`, memoised per compiled model (the latest 32)."""
+    return polynomial_system(lm)
+
+
+def _distinct_configurations(lm: LoopModel, q: np.ndarray) -> list:
+    """Indices of q (k, nq) whose bodies' poses differ (positions over the length scale, to 1e-8)."""
+    kin = lm.tree_kinematics(q)
+    keys = np.concatenate([kin.p_WB.reshape(len(q), -1) / lm.scale, kin.R_WB.reshape(len(q), -1)], -1)
+    keep: list[int] = []
+    for i in range(len(q)):
+        if all(np.abs(keys[i] - keys[j]).max() > 1e-8 for j in keep):
+            keep.append(i)
+    return keep
+
+
+def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0) -> HomotopyModes:
+    """Every real assembly mode of ``mechanism`` for one set of ``actuated`` values, by the total-degree
+    homotopy on its polynomial closure: a :class:`HomotopyModes` list (one LoopSolution per distinct
+    configuration: equal body poses count once), its ``report`` saying how every path ended.  The list is
+    complete (with probability one) only when ``report["complete"]``.  Raises NoAssemblyError when no real
+    solution exists (the report's counts in the message).
+
+    >>> from linkwork.mechanisms.parallel import slider_crank
+    >>> modes = homotopy_modes(slider_crank(1.0, 3.0), {"theta": 0.0})
+    >>> sorted(round(float(s.q["s"]), 9) for s in modes), modes.report["complete"], modes.report["mode_certified"]
+    ([-2.0, 4.0], True, [True, True])
+    """
+    if not isinstance(actuated, Mapping):
+        raise InputError(f"actuated must map joint names to values, got {type(actuated).__name__}")
+    lm = mechanism.compile(tuple(actuated) if set(actuated) != set(mechanism.actuated) else None)
+    ps = cached_polynomial_system(lm)
+    r, q = homotopy_solve(ps, actuated, seed=seed)
+    report = dict(r.counts, complete=bool(r.complete), method="homotopy")
+    if not len(q):
+        raise NoAssemblyError(f"no real assembly mode for actuated values {dict(actuated)}: homotopy counts {report}")
+    keep = _distinct_configurations(lm, q)
+    cert = r.certified[r.real]
+    res = np.abs(lm.phi(q[keep])).max(-1)
+    out = HomotopyModes(LoopSolution(lm, q[k], res[i], np.int64(0), np.bool_(res[i] <= 1e-10 * lm.scale ** 2))
+                        for i, k in enumerate(keep))
+    out.report = dict(report, modes=len(keep), mode_certified=[bool(cert[k]) for k in keep])
+    out.result = r
+    return out

@@ -1,0 +1,150 @@
+"""The polynomial homotopy solver (linkwork.homotopy) against independent counts and roots:
+NumPy's companion-matrix roots, Bézout counts of generic dense systems, systems with known
+solutions at infinity and a double root, finite differences for the Jacobian, Smale's α-test."""
+
+import numpy as np
+import pytest
+
+from linkwork.errors import InputError
+from linkwork.homotopy import PolySystem, alpha_test, monomials, solve_polynomials, start_solutions, track_paths
+from linkwork.homotopy.certify import ALPHA_0, bombieri_weyl_norm
+from linkwork.homotopy.solve import square_up
+
+
+def univariate(coeffs_high_first):
+    d = len(coeffs_high_first) - 1
+    return PolySystem(np.arange(d, -1, -1)[:, None], np.asarray(coeffs_high_first, complex)[None])
+
+
+def dense(n_vars, degree, rng, n_eqs=None):
+    """A random dense system: every monomial of total degree ≤ degree, standard normal coefficients."""
+    import itertools
+    E = np.array([e for e in itertools.product(range(degree + 1), repeat=n_vars) if sum(e) <= degree])
+    C = rng.standard_normal((n_eqs or n_vars, len(E)))
+    return PolySystem(E, C)
+
+
+def test_monomial_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(1)
+    F = dense(3, 3, rng)
+    x = rng.standard_normal((4, 3)) + 1j * rng.standard_normal((4, 3))
+    f, J = F.evaluate(x)
+    h = 1e-6
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = h
+        fd = (F.evaluate(x + e, jacobian=False)[0] - F.evaluate(x - e, jacobian=False)[0]) / (2 * h)
+        assert np.allclose(J[:, :, j], fd, rtol=1e-7, atol=1e-7)
+    mon, _ = monomials(F.exponents, x, derivatives=False)
+    assert np.allclose(mon[:, 0], np.prod(x ** F.exponents[0], axis=1))
+
+
+def test_start_solutions_are_roots_of_the_start_system():
+    S = start_solutions([3, 2, 1])
+    assert S.shape == (6, 3)
+    assert np.allclose(S ** np.array([3, 2, 1]), 1.0)
+    assert len({tuple(np.round(s, 9)) for s in S}) == 6
+    with pytest.raises(InputError):
+        start_solutions([2, 0])
+
+
+def test_univariate_roots_match_numpy():
+    rng = np.random.default_rng(2)
+    for d in (1, 3, 6):
+        c = rng.standard_normal(d + 1)
+        r = solve_polynomials(univariate(c), seed=d)
+        assert r.complete and r.counts["finite"] == d and r.counts["paths"] == d
+        ref = np.roots(c)
+        for z in r.solutions[:, 0]:
+            assert np.min(np.abs(ref - z)) < 1e-9 * (1 + abs(z))
+        assert r.counts["real"] == int(np.sum(np.abs(ref.imag) < 1e-9))
+
+
+@pytest.mark.parametrize("n, degree", [(2, 2), (2, 3), (3, 2)])
+def test_generic_dense_system_has_the_bezout_number_of_solutions(n, degree):
+    rng = np.random.default_rng(10 * n + degree)
+    F = dense(n, degree, rng)
+    r = solve_polynomials(F, seed=3)
+    assert r.counts["paths"] == degree ** n
+    assert r.complete and r.counts["finite"] == degree ** n and r.counts["at_infinity"] == 0
+    assert np.all(r.residuals < 1e-10) and not r.singular.any() and np.all(r.multiplicity == 1)
+    # the same solutions with another gamma and patch
+    r2 = solve_polynomials(F, seed=11)
+    for z in r.solutions:
+        assert np.min(np.linalg.norm(r2.solutions - z, axis=1)) < 1e-8
+
+
+def test_paths_at_infinity_are_counted():
+    # x y − 1 = 0, x y + x − 2 = 0: only (1, 1); total degree 4, so 3 paths go to infinity
+    E = np.array([[1, 1], [1, 0], [0, 0]])
+    F = PolySystem(E, np.array([[1, 0, -1], [1, 1, -2]], complex))
+    r = solve_polynomials(F)
+    assert r.counts == dict(r.counts, paths=4, finite=1, finite_paths=1, at_infinity=3, failed=0, extraneous=0)
+    assert r.complete and np.allclose(r.solutions, [[1, 1]])
+
+
+def test_double_root_is_singular_not_a_path_jump():
+    # (x − 1)² = 0, y − 2 = 0: one double solution
+    E = np.array([[2, 0], [1, 0], [0, 1], [0, 0]])
+    F = PolySystem(E, np.array([[1, -2, 0, 1], [0, 0, 1, -2]], complex))
+    r = solve_polynomials(F)
+    assert r.counts["finite"] == 1 and r.singular.tolist() == [True] and r.multiplicity.tolist() == [2]
+    assert r.counts["path_jumps"] == 0 and r.complete and not r.certified.any()
+    assert np.allclose(r.solutions, [[1, 2]], atol=1e-6)
+
+
+def test_groups_are_solved_in_one_batch_like_one_by_one():
+    rng = np.random.default_rng(5)
+    Fs = [dense(2, 2, rng) for _ in range(3)]
+    batch = solve_polynomials(PolySystem(Fs[0].exponents, np.stack([F.coefficients[0] for F in Fs])), seed=4)
+    assert isinstance(batch, list) and len(batch) == 3
+    for F, rb in zip(Fs, batch):
+        r1 = solve_polynomials(F, seed=4)
+        assert rb.counts == r1.counts
+        for z in r1.solutions:
+            assert np.min(np.linalg.norm(rb.solutions - z, axis=1)) < 1e-9
+
+
+def test_overdetermined_system_is_squared_up():
+    # circle, line x = y, and x² − 1/2 = 0: the two points ±(1/√2)(1, 1)
+    E = np.array([[2, 0], [0, 2], [1, 0], [0, 1], [0, 0]])
+    C = np.array([[1, 1, 0, 0, -1], [0, 0, 1, -1, 0], [1, 0, 0, 0, -0.5]], complex)
+    F = PolySystem(E, C)
+    assert square_up(F).n_eqs == 2
+    r = solve_polynomials(F)
+    assert r.counts["real"] == 2 and r.complete and r.counts["extraneous"] == 2
+    assert np.allclose(np.sort(r.solutions[:, 0].real), [-np.sqrt(0.5), np.sqrt(0.5)])
+    with pytest.raises(InputError):
+        solve_polynomials(PolySystem(E, C[:1]))
+
+
+def test_track_paths_rejects_non_square_input():
+    F = PolySystem(np.array([[1, 0], [0, 0]]), np.array([[1.0, -1.0]]))
+    with pytest.raises(InputError):
+        track_paths(F, np.zeros((1, 2)), 1.0)
+
+
+def test_alpha_test_certifies_true_roots_and_bounds_the_distance():
+    # x² − 2 = 0, y² − 3 = 0 at a perturbed root
+    E = np.array([[2, 0], [0, 2], [0, 0]])
+    F = PolySystem(E, np.array([[1, 0, -2], [0, 1, -3]], complex))
+    xi = np.array([np.sqrt(2), np.sqrt(3)])
+    x = xi + np.array([1e-7, -2e-7])
+    a = alpha_test(F, np.stack([x, [1.0, 1.0]]))
+    assert a["certified"].tolist() == [True, False]
+    assert np.linalg.norm(x - xi) <= a["radius"][0]
+    assert a["alpha"][0] < ALPHA_0 < a["alpha"][1]
+    # the γ bound is at least the true γ = ‖DF⁻¹ D²F / 2‖ (here max_i 1 / (2 |x_i|))
+    assert a["gamma"][0] >= 1 / (2 * np.sqrt(2)) - 1e-12
+    # the Bombieri–Weyl norm of x² − 2 is √(1 + 4)
+    assert bombieri_weyl_norm(PolySystem(np.array([[2], [0]]), np.array([[1, -2]]))) == pytest.approx(np.sqrt(5))
+
+
+def test_solutions_do_not_depend_on_the_equation_scaling():
+    rng = np.random.default_rng(9)
+    F = dense(2, 2, rng)
+    G = PolySystem(F.exponents, F.coefficients * np.array([1e-6, 1e6])[None, :, None])
+    a, b = solve_polynomials(F, seed=2), solve_polynomials(G, seed=2)
+    assert a.counts == b.counts
+    for z in a.solutions:
+        assert np.min(np.linalg.norm(b.solutions - z, axis=1)) < 1e-9
