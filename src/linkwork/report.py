@@ -146,7 +146,7 @@ def document(command: str, mechanism: Mapping, **sections) -> dict:
     doc = {"schema": SCHEMA_NAME, "schema_version": SCHEMA_VERSION, "linkwork_version": package_version(),
            "command": command, "mechanism": dict(mechanism), "units": dict(UNITS)}
     order = ["frame", "coordinates", "solver", "singularity", "mode", "bodies", "points", "point_frames",
-             "output", "search", "modes", "mobility"]
+             "output", "search", "report", "modes", "mobility"]
     for k in sorted(sections, key=lambda k: order.index(k) if k in order else len(order)):
         if sections[k] is not None or k == "mode":
             doc[k] = sections[k]
@@ -357,8 +357,29 @@ def kinematics_text(doc: Mapping, unicode: bool = True, header: Sequence[str] = 
     return _finish(out, unicode)
 
 
+def modes_report_lines(rep: Mapping | None) -> list:
+    """The search report of a ``modes`` document as lines: multistart one line ("may be incomplete",
+    never "all"); homotopy a table of the path counts, the certificates and whether the list is complete."""
+    if not rep:
+        return []
+    n = rep["modes"]
+    if rep["method"] == "multistart":
+        return [f"multistart: {rep['n_starts']} starts, {n} distinct modes — may be incomplete "
+                "(--method homotopy accounts for every path)"]
+    cert = rep.get("mode_certified") or []
+    rows = [["paths tracked", str(rep["paths"])], ["complex solutions found", str(rep["finite"])],
+            ["real", str(rep["real"])], ["distinct modes listed", str(n)],
+            ["at infinity", str(rep["at_infinity"])], ["singular", str(rep["singular"])],
+            ["failed", str(rep["failed"])], ["path jumps", str(rep["path_jumps"])],
+            ["certified (α-test)", f"{sum(bool(c) for c in cert)} of {n}"],
+            ["complete", "yes" if rep["complete"] else "no"]]
+    by = f"the pose of {rep['output']}" if rep["distinct"] == "output" and rep.get("output") else "every body's pose"
+    return [f"homotopy report (modes distinct by {by}):"] + _indent(table(["", ""], rows)[1:])
+
+
 def modes_text(doc: Mapping, unicode: bool = True, header: Sequence[str] = ()) -> str:
-    """The numbered table of an ``modes`` document: passive coordinates and the output's origin."""
+    """The numbered table of an ``modes`` document: passive coordinates, the output's origin, the
+    residual (and, by homotopy, each mode's certificate), then the search report."""
     out = list(header)
     modes = doc["modes"]
     if not modes:
@@ -370,6 +391,9 @@ def modes_text(doc: Mapping, unicode: bool = True, header: Sequence[str] = ()) -
     if out_name:
         head += [f"{out_name} x [m]", "y [m]", "z [m]"]
     head.append("residual")
+    certs = any(m.get("certified") is not None for m in modes)
+    if certs:
+        head.append("certified")
     rows = []
     for m in modes:
         vals = {c["name"]: c["q"] for c in m["coordinates"]}
@@ -377,8 +401,12 @@ def modes_text(doc: Mapping, unicode: bool = True, header: Sequence[str] = ()) -
         if out_name:
             r += [fmt(x) for x in m["output"]["p"]]
         r.append(f"{m['residual']:.1e}")
+        if certs:
+            r.append("yes" if m.get("certified") else "no")
         rows.append(r)
     out += _indent(table(head, rows))
+    rep = modes_report_lines(doc.get("report"))
+    out += [""] + rep if rep else []
     return _finish(out, unicode)
 
 

@@ -59,7 +59,7 @@ COMMANDS: list[Command] = [
             basic.configure_analyze, basic.run_analyze),
     Command("solve", "closed loops: the passive joints for given actuated ones, then every body's pose and motion",
             loops.configure_solve, loops.run_solve),
-    Command("modes", "every real assembly mode for given actuated values, numbered",
+    Command("modes", "real assembly modes for given actuated values, numbered, with how they were found",
             loops.configure_modes, loops.run_modes),
     Command("mobility", "Grübler–Kutzbach and rank mobility, and what they mean",
             basic.configure_mobility, basic.run_mobility),

@@ -16,9 +16,9 @@ import numpy as np
 
 from .. import report
 from ..errors import InputError
-from ..loops import solve
+from ..loops import assembly_modes, solve
 from .common import add_loop_options, add_output_options, emit
-from .loaded import (actuated_values, coordinates, default_output, guess, load, modes, need_loops, point,
+from .loaded import (actuated_values, coordinates, default_output, guess, load, need_loops, point,
                      point_frame, rates, rigid, roles, state)
 
 __all__ = ["configure_solve", "run_solve", "configure_modes", "run_modes", "solution_doc"]
@@ -80,7 +80,13 @@ def configure_modes(p: argparse.ArgumentParser) -> None:
                    help="actuated joint values (rad or m), name=value or in the actuated order")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
     p.add_argument("--starts", type=int, default=200, metavar="N", help="seeded random starts (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the starts (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the starts or of the homotopy's γ (default 0)")
+    p.add_argument("--method", choices=("multistart", "homotopy"), default="multistart",
+                   help="multistart (default: fast, may miss modes) or homotopy (every mode, with path counts "
+                        "and certificates; small systems)")
+    p.add_argument("--distinct", choices=("output", "configuration"), default="output",
+                   help="modes are distinct poses of the output body (default) or of every body "
+                        "(lists the universal-joint flips etc. as variants)")
     p.add_argument("--body", metavar="B", help="the body, point or point frame whose position the table shows "
                                                "(default: the first point frame, else a body named platform, "
                                                "else the last point, else the last body)")
@@ -104,17 +110,23 @@ def run_modes(args: argparse.Namespace) -> int:
     out = args.body or default_output(ctx)
     if out is not None and out not in ctx.bodies + list(ctx.points) + list(ctx.point_frames):
         raise InputError(f"--body: no body, point or point frame named {out!r}; bodies are {', '.join(ctx.bodies)}")
+    found = assembly_modes(ctx.mech, act, n_starts=args.starts, seed=args.seed, method=args.method,
+                           distinct=args.distinct)
+    rep = found.modes_report
     entries = []
-    for k, sol in enumerate(modes(ctx, act, args.starts, args.seed), start=1):
+    for k, sol in enumerate(found, start=1):
         kin = sol.kinematics
+        cert = None if rep.mode_certified is None else bool(rep.mode_certified[k - 1])
         entries.append({"index": k, "residual": float(sol.residual),
                         "coordinates": coordinates(ctx, sol.q_tree, role=roles(ctx)),
                         "bodies": [rigid(kin, n, "ground") for n in ctx.bodies],
-                        "output": _output_entry(ctx, kin, out)})
+                        "output": _output_entry(ctx, kin, out), "certified": cert})
     inputs = [c for c in entries[0]["coordinates"] if c["role"] == "actuated"] if entries else []
     doc = report.document("modes", ctx.info(), coordinates=inputs, modes=entries, output=out,
-                          search={"n_starts": args.starts, "seed": args.seed})
+                          search={"n_starts": args.starts, "seed": args.seed}, report=rep.as_dict())
     vals = ", ".join(f"{c['name']} = {c['q']:g} {c['unit']}" for c in inputs)
-    head = [ctx.title(), f"{len(entries)} real assembly mode(s) for {vals} ({args.starts} seeded starts, seed "
-                         f"{args.seed}); 'linkwork solve --mode K' solves for mode K", ""]
+    how = (f"{args.starts} seeded starts, seed {args.seed}" if args.method == "multistart" else
+           f"homotopy, seed {args.seed}")
+    head = [ctx.title(), f"{len(entries)} real assembly mode(s) for {vals} ({how}); 'linkwork solve --mode K' "
+                         "solves for mode K", ""]
     return emit(args, doc, lambda d, u: report.modes_text(d, u, head))

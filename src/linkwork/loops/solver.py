@@ -21,7 +21,7 @@ length over the mechanism's length scale s), so ``tol`` is relative to s and a m
 in millimetres iterates like the same one in metres.  :func:`solve` runs it in the passive
 coordinates from a guess (the guess selects the assembly mode; a partial mapping is
 completed near its named values first, :func:`complete_guess`), :func:`assembly_modes`
-from many seeded random starts (deduplicated by the bodies' poses), and
+from many seeded random starts (deduplicated by the output frame's pose, with a :class:`ModesReport`), and
 :func:`rank_mobility` in all coordinates (to count n_q − rank Φ_q at an assembled
 configuration); :func:`linkwork.loops.follow` (:mod:`linkwork.loops.continuation`) walks a
 path of actuated values.
@@ -38,6 +38,7 @@ path of actuated values.
 from __future__ import annotations
 
 import weakref
+from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -52,6 +53,7 @@ from .results import LoopSolution
 from .scaling import from_unit, to_unit, unit_model
 
 __all__ = ["levenberg_marquardt", "solve", "complete_guess", "guess_columns", "assembly_modes", "canonical",
+           "ModesReport", "AssemblyModes", "output_frame", "mode_keys", "distinct_modes",
            "rank_mobility", "assemble",
            "actuation_mobility", "resolve_actuated", "BLOCK", "PARALLEL_MIN"]
 
@@ -422,31 +424,159 @@ def canonical(lm: LoopModel, q: np.ndarray) -> np.ndarray:
     return q
 
 
+@dataclass(frozen=True)
+class ModesReport:
+    """How a list of assembly modes was found, and how far it can be trusted.
+
+    ``method`` ``"multistart"`` or ``"homotopy"``; ``complete``: the list is every real mode (homotopy
+    with every path accounted for; multistart: always False); ``modes`` the modes listed; ``distinct``
+    ``"output"`` (distinct poses of the ``output`` frame) or ``"configuration"`` (of every body);
+    multistart: ``n_starts``, ``seed``, ``converged`` (starts that closed the loops); homotopy: the path
+    counts (``paths`` tracked = finite_paths + extraneous + at_infinity + failed; ``finite`` distinct
+    complex solutions, ``real``, ``singular``, ``path_jumps``, ``certified``) and ``mode_certified``
+    (Smale's α-test per listed mode), ``start`` (the homotopy's start system); fields that do not apply
+    are None.
+
+    >>> r = ModesReport("multistart", False, 2, "output", "rocker", n_starts=40, seed=0, converged=40)
+    >>> r.summary()
+    'multistart: 40 starts, 2 distinct modes — may be incomplete'
+    """
+
+    method: str
+    complete: bool
+    modes: int
+    distinct: str
+    output: str | None
+    n_starts: int | None = None
+    seed: int | None = None
+    converged: int | None = None
+    paths: int | None = None
+    finite_paths: int | None = None
+    finite: int | None = None
+    real: int | None = None
+    at_infinity: int | None = None
+    singular: int | None = None
+    failed: int | None = None
+    extraneous: int | None = None
+    path_jumps: int | None = None
+    certified: int | None = None
+    mode_certified: tuple | None = None
+    start: str | None = None
+
+    def summary(self) -> str:
+        """One line: what was searched and what was found (never "all" for multistart)."""
+        if self.method == "multistart":
+            return f"multistart: {self.n_starts} starts, {self.modes} distinct modes — may be incomplete"
+        return (f"homotopy: {self.paths} paths tracked, {self.finite} complex solutions, {self.real} real, "
+                f"{self.modes} distinct modes — " + ("complete" if self.complete else "may be incomplete"))
+
+    def as_dict(self) -> dict:
+        """The report as plain JSON values (``mode_certified`` a list or None)."""
+        d = {f: getattr(self, f) for f in self.__dataclass_fields__}
+        d["mode_certified"] = None if self.mode_certified is None else list(self.mode_certified)
+        return d
+
+
+class AssemblyModes(list):
+    """The real assembly modes found (a list of :class:`~linkwork.loops.LoopSolution`, the order of
+    :func:`assembly_modes`), with ``modes_report``: a :class:`ModesReport` (both methods)."""
+
+    modes_report: ModesReport
+
+
+def output_frame(lm: LoopModel) -> str | None:
+    """The frame whose pose tells modes apart: the mechanism's ``output`` if it names a body or point
+    frame, else a body or point frame called ``platform``, else None (every body's pose).
+
+    >>> from linkwork.mechanisms.parallel import four_bar, three_rps_ss
+    >>> output_frame(four_bar(4.0, 1.0, 3.0, 3.5).compile()), output_frame(three_rps_ss(0.7, 1.0).compile())
+    ('rocker', 'platform')
+    """
+    frames = set(lm.mechanism.bodies) | set(lm.mechanism.point_frames)
+    for name in (lm.mechanism.output, "platform"):
+        if name is not None and name in frames:
+            return name
+    return None
+
+
+def mode_keys(lm: LoopModel, q: np.ndarray, frame: str | None) -> np.ndarray:
+    """(k, m) one vector per configuration q (k, nq): [p_WF / s, R_WF] of ``frame`` (s the length
+    scale), or of every body when ``frame`` is None — equal keys, one physical configuration."""
+    kin = lm.tree_kinematics(q)
+    if frame is None:
+        return _config_key(q, lm)
+    f = lm.frame_motion(kin, frame)
+    return np.concatenate([np.reshape(f.p_WF, (len(q), -1)) / lm.scale, np.reshape(f.R_WF, (len(q), -1))], -1)
+
+
+def distinct_modes(lm: LoopModel, q: np.ndarray, frame: str | None, tol: float = 1e-6) -> list:
+    """Indices of the first configuration of q (k, nq), in order, of each distinct key
+    (:func:`mode_keys`: differing by more than ``tol``, relative to the length scale)."""
+    keys = mode_keys(lm, q, frame)
+    keep: list[int] = []
+    for i in range(len(q)):
+        if all(np.abs(keys[i] - keys[j]).max() > tol for j in keep):
+            keep.append(i)
+    return keep
+
+
+def _distinct_frame(lm: LoopModel, distinct: str):
+    if distinct not in ("output", "configuration"):
+        raise InputError(f"assembly_modes: distinct must be 'output' or 'configuration', got {distinct!r}")
+    return output_frame(lm) if distinct == "output" else None
+
+
+def _homotopy(mechanism, lm, actuated, seed, distinct):
+    from .polynomial import homotopy_modes
+    found = homotopy_modes(mechanism, actuated, seed=seed)
+    frame = _distinct_frame(lm, distinct)
+    q = np.stack([s.q_tree for s in found])
+    order = np.lexsort(np.round(canonical(lm, q), 6).T[::-1])              # the multistart's order
+    keep = [int(order[k]) for k in distinct_modes(lm, q[order], frame, 1e-8)]
+    out = type(found)(found[k] for k in keep)
+    cert = tuple(found.report["mode_certified"][k] for k in keep)
+    out.report = dict(found.report, modes=len(keep), mode_certified=list(cert))
+    out.result = found.result
+    counts = {k: int(found.report[k]) for k in ("paths", "finite_paths", "finite", "real", "at_infinity",
+                                                "singular", "failed", "extraneous", "path_jumps", "certified")}
+    out.modes_report = ModesReport("homotopy", bool(found.report["complete"]), len(keep), distinct, frame,
+                                   seed=seed, mode_certified=cert, start=found.report.get("start"), **counts)
+    return out
+
+
 def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: int = 0,
-                   tol: float = 1e-12, max_iter: int = 80, method: str = "multistart") -> list:
-    """All real assembly modes found for one set of actuated values (a list of LoopSolution).
+                   tol: float = 1e-12, max_iter: int = 80, method: str = "multistart",
+                   distinct: str = "output") -> list:
+    """The real assembly modes found for one set of actuated values: an :class:`AssemblyModes` list of
+    LoopSolution, with ``modes_report`` (a :class:`ModesReport`: how they were found, whether complete).
+
+    ``distinct="output"`` (default) counts physical configurations: distinct poses of the output frame
+    (:func:`output_frame`: the mechanism's ``output``, else its ``platform``), so coordinate doubles and
+    universal-joint flips (a leg turned by π about its axis) count once; ``"configuration"`` lists every
+    variant with a distinct pose of any body.  Keys compare to 1e-6 of the length scale.
 
     ``method="homotopy"``: every mode by polynomial homotopy, with a report of how every path ended
-    (:func:`linkwork.loops.polynomial.homotopy_modes`; small systems only, see docs/homotopy.md).
+    (:func:`linkwork.loops.polynomial.homotopy_modes`; small systems only, see docs/homotopy.md); the
+    result also keeps its ``report`` dict.
 
-    ``n_starts`` seeded random passive starts are solved in one batch; converged
-    ones are deduplicated by the pose of every body (so two coordinate
-    representations of one configuration count once), verified by residual, put
-    in canonical coordinates (angles in (−π, π]) and sorted — the same seed gives
-    the same list.  Raises :class:`NoAssemblyError` if no start closes the loops.
-    (Multistart: a fast way to *some* modes, never a proof that all were found.)
+    ``method="multistart"``: ``n_starts`` seeded random passive starts are solved in one batch; converged
+    ones are deduplicated, verified by residual, put in canonical coordinates (angles in (−π, π]) and
+    sorted — the same seed gives the same list.  Never a proof that all were found: its report says
+    ``complete=False``.  Raises :class:`NoAssemblyError` if no start closes the loops.
 
     >>> from linkwork.mechanisms.parallel import slider_crank
     >>> modes = assembly_modes(slider_crank(1.0, 3.0), {"theta": 0.0}, n_starts=20)
     >>> sorted(round(float(s.q["s"]), 9) for s in modes)                      # the slider right or left
     [-2.0, 4.0]
+    >>> modes.modes_report.complete, modes.modes_report.summary()
+    (False, 'multistart: 20 starts, 2 distinct modes — may be incomplete')
     """
     if method not in ("multistart", "homotopy"):
         raise InputError(f"assembly_modes: method must be 'multistart' or 'homotopy', got {method!r}")
     lm = resolve_actuated(mechanism, actuated)
+    frame = _distinct_frame(lm, distinct)
     if method == "homotopy":
-        from .polynomial import homotopy_modes
-        return homotopy_modes(mechanism, actuated, seed=seed)
+        return _homotopy(mechanism, lm, actuated, seed, distinct)
     qa = lm.actuated_values(actuated, "actuated")
     if qa.ndim != 1:
         raise InputError("assembly_modes takes one set of actuated values (scalars), not a batch")
@@ -459,10 +589,10 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: i
         raise NoAssemblyError(f"no assembly mode for actuated values {dict(zip(lm.actuated_names, qa.tolist()))}: "
                               f"none of {n_starts} seeded starts closes the loops (smallest |Φ|∞ = {r.min():.3g})")
     q = canonical(lm, q[conv])
-    keys = _config_key(q, lm)
-    modes: list[int] = []
-    for i in np.lexsort(np.round(q, 6).T[::-1]):
-        if all(np.abs(keys[i] - keys[m]).max() > 1e-6 for m in modes):
-            modes.append(i)
-    qm, r, it, conv, _ = levenberg_marquardt(lm, q[modes], lm.passive, tol, 5)      # polish and verify
-    return [LoopSolution(lm, qm[k], r[k], it[k], conv[k]) for k in range(len(modes)) if conv[k]]
+    order = np.lexsort(np.round(q, 6).T[::-1])
+    modes = [int(order[k]) for k in distinct_modes(lm, q[order], frame)]
+    qm, r, it, ok, _ = levenberg_marquardt(lm, q[modes], lm.passive, tol, 5)      # polish and verify
+    out = AssemblyModes(LoopSolution(lm, qm[k], r[k], it[k], ok[k]) for k in range(len(modes)) if ok[k])
+    out.modes_report = ModesReport("multistart", False, len(out), distinct, frame, n_starts=n_starts,
+                                   seed=seed, converged=int(conv.sum()))
+    return out
