@@ -148,3 +148,105 @@ def test_solutions_do_not_depend_on_the_equation_scaling():
     assert a.counts == b.counts
     for z in a.solutions:
         assert np.min(np.linalg.norm(b.solutions - z, axis=1)) < 1e-9
+
+
+# ---------------------------------------------------------------- parameter homotopy and its start-set cache
+
+def circle_line_family():
+    """x² + y² − p₀², x − p₁: 2 solutions (±√(p₀² − p₁²) in y) for generic p, total degree 2."""
+    from linkwork.homotopy.parameter import ParameterFamily
+    E = np.array([[2, 0], [0, 2], [1, 0], [0, 0]])
+
+    def coeffs(P):
+        one, zero = np.ones(len(P)), np.zeros(len(P))
+        return np.stack([np.stack([one, one, zero, -P[:, 0] ** 2], -1),
+                         np.stack([zero, zero, one, -P[:, 1]], -1)], 1).astype(complex)
+    return ParameterFamily(E, coeffs, 2)
+
+
+def test_parameter_homotopy_matches_closed_form_in_one_batch():
+    from linkwork.homotopy.parameter import build_start_set, track_parameters
+    fam = circle_line_family()
+    st = build_start_set(fam, np.array([1.1 + 0.4j, 0.3 - 0.7j]))
+    assert st.counts.tolist() == [2, 2, 2] and st.solutions.shape == (2, 2)
+    rng = np.random.default_rng(3)
+    P = np.stack([rng.uniform(1, 2, 12), rng.uniform(-2, 2, 12)], -1)
+    results = track_parameters(fam, st, P)
+    for (r0, p1), r in zip(P, results):
+        assert r.complete and r.counts["paths"] == 2 and r.counts["finite"] == 2
+        y = np.sqrt(complex(r0 ** 2 - p1 ** 2))
+        assert r.counts["real"] == (2 if abs(p1) < r0 else 0)
+        for yy in (y, -y):
+            assert np.min(np.abs(r.solutions - [p1, yy]).max(1)) < 1e-10
+
+
+def test_parameter_homotopy_of_a_random_dense_family_equals_total_degree():
+    from linkwork.homotopy.parameter import ParameterFamily, build_start_set, track_parameters
+    rng = np.random.default_rng(11)
+    F0, F1 = dense(2, 3, rng), dense(2, 3, rng)           # C(p) = C0 + p C1 (+ p² C0 C1 elementwise)
+    C0, C1 = F0.coefficients[0], F1.coefficients[0]
+    fam = ParameterFamily(F0.exponents, lambda P: C0[None] + P[:, :1, None] * C1[None] + (P[:, :1, None] ** 2) * C0 * C1, 1)
+    st = build_start_set(fam, np.array([0.4 + 0.9j]))
+    assert st.counts[0] == st.counts[1] == 9                  # Bézout: generic dense cubics
+    P = rng.uniform(-1, 1, (4, 1))
+    for p, r in zip(P, track_parameters(fam, st, P)):
+        ref = solve_polynomials(fam.system(p[None].astype(complex)), seed=5)
+        assert r.complete and r.counts["finite"] == ref.counts["finite"] == 9
+        for z in ref.solutions:
+            assert np.min(np.linalg.norm(r.solutions - z, axis=1)) < 1e-8 * (1 + np.linalg.norm(z))
+
+
+def test_start_set_cache_round_trip_tamper_and_no_pickle(tmp_path, monkeypatch):
+    import time
+    import warnings
+    from linkwork.homotopy import parameter as hp
+    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
+    fam = circle_line_family()
+    builds = []
+
+    def build():
+        builds.append(1)
+        return hp.build_start_set(fam, np.array([1.1 + 0.4j, 0.3 - 0.7j]))
+    key = hp.structure_key(fam.exponents, "circle-line")
+    a = hp.cached_start_set(key, 2, build)
+    path = hp.start_set_path(key)
+    assert a.source == "built" and path.exists() and path.parent == tmp_path / "homotopy"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                       # a valid file loads without a warning
+        t0 = time.perf_counter()
+        b = hp.cached_start_set(key, 2, build)
+        load_s = time.perf_counter() - t0
+    assert b.source == "disk" and len(builds) == 1 and load_s < 0.5
+    assert np.array_equal(a.solutions, b.solutions) and np.array_equal(a.p_generic, b.p_generic)
+    with np.load(path, allow_pickle=False) as z:             # arrays only: readable without pickle
+        assert all(z[f].dtype != object for f in z.files)
+    # tampered solutions: the checksum no longer matches
+    with np.load(path) as z:
+        d = {f: z[f] for f in z.files}
+    d["solutions"] = d["solutions"] + 1e-3
+    np.savez(path, **d)
+    with pytest.warns(UserWarning, match="discarded"):
+        c = hp.cached_start_set(key, 2, build)
+    assert c.source == "built" and len(builds) == 2 and np.array_equal(c.solutions, a.solutions)
+    # a pickled object array in place of the file: refused (allow_pickle=False), rebuilt
+    np.savez(path, **dict(d, solutions=np.array([{"evil": 1}], dtype=object)))
+    with pytest.warns(UserWarning, match="discarded"):
+        hp.cached_start_set(key, 2, build)
+    path.write_bytes(b"not a zip file")                      # garbage
+    with pytest.warns(UserWarning, match="discarded"):
+        hp.cached_start_set(key, 2, build)
+    assert len(builds) == 4 and hp.cached_start_set(key, 2, build).source == "disk"
+    # another key finds no file of its own; a file of another key under its name is discarded
+    other = hp.structure_key(fam.exponents, "other")
+    assert hp.cached_start_set(other, 2, build).source == "built"
+    hp.start_set_path(other).write_bytes(path.read_bytes())
+    with pytest.warns(UserWarning, match="mismatch"):
+        assert hp.cached_start_set(other, 2, build).source == "built"
+
+
+def test_track_parameters_rejects_wrong_shapes():
+    from linkwork.homotopy.parameter import build_start_set, track_parameters
+    fam = circle_line_family()
+    st = build_start_set(fam, np.array([1.1 + 0.4j, 0.3 - 0.7j]))
+    with pytest.raises(InputError):
+        track_parameters(fam, st, np.ones((3, 3)))

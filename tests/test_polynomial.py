@@ -226,3 +226,129 @@ def test_actuated_order_and_tiny_mechanisms():
     assert tiny.degrees.tolist() == [2] * 6
     r, _ = homotopy_solve(tiny, {"l1": 1.2e-7, "l2": 1.0e-7, "l3": 0.8e-7})
     assert r.complete and r.counts["finite"] == 16 and r.counts["real"] == 8
+
+
+# ---------------------------------------------------------------- parameter homotopy from the cached start set
+
+def _solve_matches(m, lm, values, q):
+    """Each real homotopy solution is lw.solve's answer started from it (to 1e-12), and solves Φ."""
+    pas = list(lm.passive)
+    assert np.abs(lm.phi(q)).max(initial=0.0) < 1e-12 * lm.scale ** 2 if len(q) else True
+    for row in q:
+        s = lw.solve(m, values, guess={lm.q_names[i]: float(row[i]) for i in pas})
+        assert np.abs(np.angle(np.exp(1j * (s.q_tree[pas] - row[pas])))).max() < 1e-12
+
+
+@pytest.mark.slow
+def test_four_bar_batch_by_parameter_homotopy(tmp_path, monkeypatch):
+    import time
+    from linkwork.loops.polynomial import homotopy_solve_batch, start_set
+    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
+    d, a, b, c = 4.0, 1.0, 3.0, 3.5
+    m = four_bar(d, a, b, c)
+    lm = m.compile()
+    ps = polynomial_system(lm)
+    t0 = time.perf_counter()
+    st = start_set(ps)
+    t_build = time.perf_counter() - t0
+    assert st.source == "built" and st.counts.tolist() == [2, 2, 4]      # 2 generic, stable over two γ
+    t0 = time.perf_counter()
+    st2 = start_set(ps)
+    t_load = time.perf_counter() - t0
+    assert st2.source == "disk" and t_load < t_build and np.array_equal(st.solutions, st2.solutions)
+    theta2 = np.random.default_rng(5).uniform(-np.pi, np.pi, (20, 1))
+    results, qs = homotopy_solve_batch(ps, theta2)
+    for t2, r, q in zip(theta2[:, 0], results, qs):
+        assert r.complete and r.counts["paths"] == 2 and r.counts["finite"] == 2
+        ref = freudenstein_theta4(d, a, b, c, t2)
+        assert r.counts["real"] == len(ref) == r.counts["certified"]
+        k = lm.q_names.index("theta4")
+        assert np.allclose(sorted(np.angle(np.exp(1j * q[:, k]))), ref, atol=1e-10)
+        _solve_matches(m, lm, {"theta2": float(t2)}, q)
+    # the mapping form, and one instance through homotopy_solve(start="parameter")
+    r1, _ = homotopy_solve_batch(ps, {"theta2": theta2[:3, 0]})
+    assert [r.counts["real"] for r in r1] == [r.counts["real"] for r in results[:3]]
+    r, q = homotopy_solve(ps, {"theta2": float(theta2[0, 0])}, start="parameter")
+    assert r.counts["paths"] == 2 and np.allclose(q, qs[0])
+    with pytest.raises(lw.InputError):
+        homotopy_solve(ps, {"theta2": 0.5}, start="monodromy")
+    with pytest.raises(lw.InputError):
+        homotopy_solve_batch(ps, np.ones((3, 2)))
+
+
+def test_modes_batch_and_a_changed_geometry_gets_its_own_start_set(tmp_path, monkeypatch):
+    from linkwork.loops.polynomial import homotopy_modes, homotopy_modes_batch, start_set, start_set_key
+    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
+    out = homotopy_modes_batch(four_bar(4.0, 1.0, 1.0, 1.0), {"theta2": [0.0, np.pi]})
+    assert len(out[0]) == 0 and out[0].report["real"] == 0 and out[0].report["finite"] == 2  # |BD| = 3 > 2
+    assert len(out[1]) == 0 and out[1].report["complete"] and out[1].report["paths"] == 2          # |BD| = 5
+    one = homotopy_modes(four_bar(4.0, 1.0, 3.0, 3.5), {"theta2": 0.5}, start="parameter")
+    assert one.report["start"] == "parameter" and one.report["paths"] == 2 and one.report["mode_certified"] == [True, True]
+    k1 = start_set_key(polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile()))
+    k2 = start_set_key(polynomial_system(four_bar(4.0, 1.0, 3.0, 3.6).compile()))
+    assert k1 != k2 and k1 == start_set_key(polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile()))
+    ps = polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile(["theta2"]))
+    assert start_set(ps).source == "disk"                                        # keyed by structure
+
+
+@pytest.mark.slow
+def test_planar_3rpr_batch_has_six_on_every_instance(tmp_path, monkeypatch):
+    from linkwork.loops.polynomial import homotopy_solve_batch, start_set
+    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
+    m = planar_3rpr(BASE, PLATFORM)
+    lm = m.compile()
+    ps = polynomial_system(lm)
+    st = start_set(ps)
+    assert st.counts.tolist() == [6, 6, 256]            # the sextic: 6 of the 256 total-degree paths, twice
+    home = lm.actuated_values({k: float(v) for k, v in m.home.items() if k in lm.actuated_names}, "home")
+    V = home * np.random.default_rng(8).uniform(0.8, 1.25, (20, 3))
+    results, qs = homotopy_solve_batch(ps, V)
+    for v, r, q in zip(V, results, qs):
+        assert r.complete and r.counts["paths"] == 6 and r.counts["finite"] == 6
+        assert r.counts["real"] % 2 == 0 and r.counts["certified"] == r.counts["real"]
+        _solve_matches(m, lm, dict(zip(lm.actuated_names, map(float, v))), q)
+    assert sum(r.counts["real"] > 0 for r in results) >= 5
+    for v, r in list(zip(V, results))[:2]:              # the total-degree homotopy agrees (independent paths)
+        ref = homotopy_solve(ps, dict(zip(lm.actuated_names, map(float, v))))[0]
+        assert ref.counts["finite"] == 6 and ref.counts["real"] == r.counts["real"]
+        for z in ref.solutions:
+            assert np.min(np.abs(r.solutions - z).max(1)) < 1e-8
+
+
+@pytest.mark.slow
+def test_lecture_3rps_ss_by_parameter_homotopy_equals_total_degree(tmp_path, monkeypatch):
+    from linkwork.loops.polynomial import homotopy_solve_batch
+    from linkwork.mechanisms.parallel import three_rps_ss
+    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
+    m = three_rps_ss(0.7, 1.0)
+    lm = m.compile()
+    ps = polynomial_system(lm)
+    V = np.vstack([[1.2, 1.0, 0.8], np.random.default_rng(2).uniform(0.8, 1.3, (5, 3))])
+    results, qs = homotopy_solve_batch(ps, V)
+    for v, r, q in zip(V, results, qs):
+        assert r.complete and r.counts["paths"] == 16 and r.counts["finite"] == 16
+        ref, qref = homotopy_solve(ps, dict(zip(("l1", "l2", "l3"), map(float, v))))
+        assert r.counts["real"] == ref.counts["real"] == len(q)
+        for row in qref:
+            assert np.min(np.abs(np.angle(np.exp(1j * (q - row)))).max(1)) < 1e-10
+    th = [lm.q_names.index(n) for n in ("theta1", "theta2", "theta3")]
+    assert results[0].counts["real"] == 8
+    assert np.min(np.abs(qs[0][:, th] - [1.236, 1.348, 0.217]).max(1)) < 1e-3   # the lecture's fsolve answer
+
+
+def test_parameter_homotopy_in_any_units(tmp_path, monkeypatch):
+    from linkwork.loops.polynomial import homotopy_solve_batch, start_set_key
+    monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
+    theta2 = np.array([[0.3], [1.7], [-2.5]])
+    got = []
+    for s in (1e-6, 1.0, 1e3):
+        lm = four_bar(4.0 * s, 1.0 * s, 3.0 * s, 3.5 * s).compile()
+        rs, qs = homotopy_solve_batch(polynomial_system(lm), theta2)
+        assert all(r.complete and r.counts["finite"] == 2 for r in rs)
+        got.append([sorted(q[:, lm.q_names.index("theta4")]) for q in qs])
+    assert np.allclose(got[0], got[1], atol=1e-10) and np.allclose(got[2], got[1], atol=1e-10)
+    for t2, ref in zip(theta2[:, 0], got[1]):
+        assert np.allclose(np.angle(np.exp(1j * np.array(ref))), freudenstein_theta4(4.0, 1.0, 3.0, 3.5, t2), atol=1e-10)
+    # nanometre geometries that differ by 1 % get different start sets (the key is relative, not absolute)
+    k = [start_set_key(polynomial_system(four_bar(4e-9, 1e-9, 3e-9, c).compile())) for c in (3.5e-9, 3.535e-9)]
+    assert k[0] != k[1]

@@ -33,7 +33,8 @@ from .certify import alpha_test
 from .system import PolySystem
 from .tracker import ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, start_solutions, track_paths
 
-__all__ = ["HomotopyResult", "solve_polynomials", "square_up", "normalise_rows"]
+__all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
+           "summarise_paths", "end_points"]
 
 
 @dataclass(frozen=True)
@@ -73,10 +74,20 @@ def square_up(F: PolySystem, seed: int = 0) -> PolySystem:
                          "isolated (a positive-dimensional set); homotopy here needs at least as many equations")
     if m == n:
         return F
-    order = np.argsort(-F.degrees, kind="stable")
-    C = F.coefficients[:, order]
+    return PolySystem(F.exponents, square_up_coefficients(F.coefficients, F.degrees, n, seed))
+
+
+def square_up_coefficients(C, degrees, n: int, seed: int = 0) -> np.ndarray:
+    """C (B, m, T) → (B, n, T): rows sorted by degree (highest first, stable), then row i of the first n
+    plus Σ_j A_ij × row n + j (A (n, m − n) seeded standard normal) — the map of :func:`square_up`."""
+    C = np.asarray(C)
+    m = C.shape[1]
+    if m == n:
+        return C
+    order = np.argsort(-np.asarray(degrees), kind="stable")
+    C = C[:, order]
     A = np.random.default_rng(seed).standard_normal((n, m - n))
-    return PolySystem(F.exponents, C[:, :n] + np.einsum("ij,bjt->bit", A, C[:, n:]))
+    return C[:, :n] + np.einsum("ij,bjt->bit", A, C[:, n:])
 
 
 def _newton(F: PolySystem, x, group, iters: int = 8):
@@ -99,31 +110,43 @@ def _cluster(x, tol):
     return labels
 
 
-def _end_points(Fsq: PolySystem, X, status, patch, opts):
-    """(x (k, n) finite end points after Newton, fin (k,) residual ok, at_inf count) of the paths that
-    reached t = 0 (or stopped in the endgame): Newton on [F^h; a·X − 1] at t = 0, then X₀ ≈ 0 (relative
-    to ‖X‖, below ``infinity_tol``) is a point at infinity, else x = X[1:]/X₀ polished by Newton on F."""
-    cand = (status == REACHED) | (status == ENDGAME)
-    Xe = X[cand]
+def end_points(Fsq: PolySystem, X, status, patch, opts, group=None):
+    """(x (N, n), kind (N,)) per path: kind 0 — a finite end point x (after Newton), 1 — at infinity,
+    2 — not ended (x NaN).  The paths that reached t = 0 (or stopped in the endgame) get Newton on
+    [F^h; a·X − 1] at t = 0; then X₀ ≈ 0 (relative to ‖X‖, below ``infinity_tol``) is a point at infinity,
+    else x = X[1:]/X₀ is polished by Newton on F (and counted at infinity if it ran off).  ``group``
+    (N,): each path's coefficient set of ``Fsq`` (all paths refined in one batch)."""
+    N, n = len(X), Fsq.n_vars
+    g = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
+    kind, x = np.full(N, 2), np.full((N, n), np.nan + 0j)
+    kind[status == INFINITY] = 1
+    ci = np.flatnonzero((status == REACHED) | (status == ENDGAME))
+    Xe = X[ci]
     hom = (Fsq, Fsq.degrees.astype(float), 1.0, patch)
     for _ in range(8 if len(Xe) else 0):
-        H, HX, _ = homotopy_eval(*hom, Xe, np.zeros(len(Xe)), None)
+        H, HX, _ = homotopy_eval(*hom, Xe, np.zeros(len(Xe)), g[ci])
         Xe = Xe - batched_solve(HX, H)
     inf = np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1)
+    kind[ci[inf]] = 1
+    fi = ci[~inf]
     with np.errstate(divide="ignore", invalid="ignore"):
         xe = Xe[~inf, 1:] / Xe[~inf, :1]
-    xe = _newton(Fsq, xe, None) if len(xe) else xe
+    xe = _newton(Fsq, xe, g[fi]) if len(xe) else xe
     far = ~(np.linalg.norm(xe, axis=1) <= 1.0 / opts["infinity_tol"])       # Newton ran off: at infinity
-    xe = xe[~far]
-    res = np.abs(Fsq.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else np.zeros(0)
-    return xe, res, int(inf.sum()) + int(far.sum())
+    kind[fi[far]] = 1
+    kind[fi[~far]], x[fi[~far]] = 0, xe[~far]
+    return x, kind
 
 
-def _one_group(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts) -> HomotopyResult:
-    """The result of one coefficient set from its paths' end points X and statuses."""
+def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, ends=None) -> HomotopyResult:
+    """The result of one coefficient set (``Fsq`` squared up, ``Ffull`` all equations) from its paths'
+    projective end points X on the patch a · X = 1 and statuses; ``opts`` the tolerances of
+    :func:`solve_polynomials` (residual_tol, real_tol, singular_tol, merge_tol, infinity_tol); ``ends``
+    the (x, kind) of :func:`end_points` if already computed."""
     N = len(X)
-    xe, res, at_inf = _end_points(Fsq, X, status, patch, opts)
-    at_inf += int(np.sum(status == INFINITY))
+    x, kind = end_points(Fsq, X, status, patch, opts) if ends is None else ends
+    xe, at_inf = x[kind == 0], int(np.sum(kind == 1))
+    res = np.abs(Fsq.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else np.zeros(0)
     bound = opts["residual_tol"] * (1 + np.linalg.norm(xe, axis=1)) ** Fsq.degrees.max()
     full = np.abs(Ffull.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else res
     ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
@@ -181,7 +204,8 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
                      infinity_tol=infinity_tol, max_steps=max_steps)
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
-    out = [_one_group(Fsq.group(b), Fn.group(b), tr.X[b * D:(b + 1) * D], tr.status[b * D:(b + 1) * D],
-                      tr.patch, opts)
+    x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, np.repeat(np.arange(B), D))
+    out = [summarise_paths(Fsq.group(b), Fn.group(b), tr.X[b * D:(b + 1) * D], tr.status[b * D:(b + 1) * D],
+                           tr.patch, opts, (x[b * D:(b + 1) * D], kind[b * D:(b + 1) * D]))
            for b in range(B)]
     return out[0] if B == 1 else out

@@ -43,7 +43,8 @@ import numpy as np
 from ..errors import InputError
 from .system import PolySystem, monomials
 
-__all__ = ["TrackResult", "start_solutions", "track_paths", "homotopy_eval", "batched_solve",
+__all__ = ["TrackResult", "start_solutions", "track_paths", "track", "homotopy_eval", "batched_solve",
+           "projective_terms", "projective_starts", "random_patch",
            "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
 
 TRACKING, REACHED, INFINITY, ENDGAME, FAILED = 0, 1, 2, 3, 4
@@ -95,17 +96,24 @@ def batched_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 def projective_eval(F: PolySystem, X, group):
     """(F^h (N, m), ∂F^h/∂X (N, m, n+1)): the homogenised system F_i^h(X₀, X) = X₀^{d_i} F_i(X / X₀)
     at points X = (X₀, X₁, …, X_n) (N, n + 1), term by term (no division by X₀)."""
-    mon, dmon = monomials(F.exponents, X[:, 1:])
-    p = np.maximum(F.degrees[:, None] - F.exponents.sum(1)[None, :], 0)                 # (m, T)
+    C = F.coefficients[0][None] if group is None or F.n_groups == 1 else F.coefficients[np.asarray(group)]
+    return projective_terms(F.exponents, F.degrees, X, C)[:2]
+
+
+def projective_terms(E, degrees, X, C, *extra):
+    """(F^h (N, m), ∂F^h/∂X (N, m, n+1), *G^h (N, m)): the homogenisation (degrees d fixed) of the
+    polynomials with coefficients C (N or 1, m, T) on exponents E (T, n) at X (N, n + 1), and of each
+    further coefficient array in ``extra`` (values only: e.g. ∂C/∂t for H_t)."""
+    mon, dmon = monomials(E, X[:, 1:])
+    p = np.maximum(np.asarray(degrees)[:, None] - E.sum(1)[None, :], 0)                 # (m, T)
     X0 = X[:, 0][:, None, None]
     P0, dP0 = X0 ** p[None], p[None] * X0 ** np.maximum(p - 1, 0)[None]
-    C = F.coefficients[0][None] if group is None or F.n_groups == 1 else F.coefficients[np.asarray(group)]
     CP = C * P0
     f = np.einsum("nmt,nt->nm", CP, mon)
     J = np.empty(f.shape + (X.shape[1],), dtype=complex)
     J[..., 0] = np.einsum("nmt,nt->nm", C * dP0, mon)
     J[..., 1:] = np.einsum("nmt,ntj->nmj", CP, dmon)
-    return f, J
+    return (f, J) + tuple(np.einsum("nmt,nt->nm", G * P0, mon) for G in extra)
 
 
 def homotopy_eval(F: PolySystem, d: np.ndarray, gamma: complex, patch: np.ndarray, X, t, group):
@@ -127,26 +135,26 @@ def homotopy_eval(F: PolySystem, d: np.ndarray, gamma: complex, patch: np.ndarra
     return H, HX, Ht
 
 
-def _velocity(hom, X, t, group):
-    _, HX, Ht = homotopy_eval(*hom, X, t, group)
+def _velocity(ev, X, t, group):
+    _, HX, Ht = ev(X, t, group)
     return -batched_solve(HX, Ht)
 
 
-def _rk4(hom, X, t, dt, group):
-    k1 = _velocity(hom, X, t, group)
-    k2 = _velocity(hom, X + 0.5 * dt[:, None] * k1, t + 0.5 * dt, group)
-    k3 = _velocity(hom, X + 0.5 * dt[:, None] * k2, t + 0.5 * dt, group)
-    k4 = _velocity(hom, X + dt[:, None] * k3, t + dt, group)
+def _rk4(ev, X, t, dt, group):
+    k1 = _velocity(ev, X, t, group)
+    k2 = _velocity(ev, X + 0.5 * dt[:, None] * k1, t + 0.5 * dt, group)
+    k3 = _velocity(ev, X + 0.5 * dt[:, None] * k2, t + 0.5 * dt, group)
+    k4 = _velocity(ev, X + dt[:, None] * k3, t + dt, group)
     return X + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def _correct(hom, X, t, group, iters, tol, max_correction):
+def _correct(ev, X, t, group, iters, tol, max_correction):
     """Newton on H(·, t): (X, ok (N,)) — ok when converged, contracting and the first step small."""
     ok = np.ones(len(X), bool)
     done = np.zeros(len(X), bool)
     prev = None
     for k in range(iters):
-        H, HX, _ = homotopy_eval(*hom, X, t, group)
+        H, HX, _ = ev(X, t, group)
         dX = batched_solve(HX, H)
         X = X - dX
         nd = np.linalg.norm(dX, axis=1)
@@ -179,11 +187,37 @@ def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int 
     if n != F.n_vars or F.n_eqs != n:
         raise InputError(f"track_paths needs a square system: {F.n_eqs} equations, {F.n_vars} variables, "
                          f"starts of width {n}")
-    rng = np.random.default_rng(seed + 7919)
-    patch = rng.standard_normal(n + 1) + 1j * rng.standard_normal(n + 1)
-    hom = (F, F.degrees.astype(float), complex(gamma), patch / np.linalg.norm(patch))
-    X = projective_starts(starts, hom[3])
+    patch = random_patch(n + 1, seed)
+    d = F.degrees.astype(float)
+    g = complex(gamma)
+
+    def ev(X, t, grp):
+        return homotopy_eval(F, d, g, patch, X, t, grp)
+
+    X = projective_starts(starts, patch)
     group = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
+    out = track(ev, X, group, tol=tol, corrector_iters=corrector_iters, max_correction=max_correction,
+                first_step=first_step, max_step=max_step, min_step=min_step, endgame_t=endgame_t,
+                infinity_tol=infinity_tol, max_steps=max_steps)
+    return TrackResult(*out, g, patch)
+
+
+def random_patch(size: int, seed: int) -> np.ndarray:
+    """The seeded random unit complex vector a of the affine patch a · X = 1."""
+    rng = np.random.default_rng(seed + 7919)
+    patch = rng.standard_normal(size) + 1j * rng.standard_normal(size)
+    return patch / np.linalg.norm(patch)
+
+
+def track(evaluate, X, group, *, tol: float = 1e-10, corrector_iters: int = 3, max_correction: float = 0.1,
+          first_step: float = 0.02, max_step: float = 0.1, min_step: float = 1e-14, endgame_t: float = 1e-3,
+          infinity_tol: float = 1e-6, max_steps: int = 20000):
+    """The predictor–corrector loop of :func:`track_paths` for any homotopy: ``evaluate(X, t, group)`` →
+    (H, H_X, H_t) at projective points X (N, n + 1), X₀ its first column; paths from t = 1 to 0.
+    Returns (X, t, status, steps, rejected), arrays over the paths."""
+    X = np.array(X, dtype=complex)
+    N = len(X)
+    group = np.asarray(group, np.int64)
     t, h = np.ones(N), np.full(N, first_step)
     status, steps, rejected, run = (np.zeros(N, np.int64) for _ in range(4))
     for _ in range(max_steps):
@@ -191,8 +225,8 @@ def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int 
         if not len(a):
             break
         dt = -np.minimum(h[a], t[a])
-        Xp = _rk4(hom, X[a], t[a], dt, group[a])
-        Xc, ok = _correct(hom, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
+        Xp = _rk4(evaluate, X[a], t[a], dt, group[a])
+        Xc, ok = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
         acc, rej = a[ok], a[~ok]
         X[acc], t[acc] = Xc[ok], np.where(np.abs(t[acc] + dt[ok]) < 1e-15, 0.0, t[acc] + dt[ok])
         steps[acc] += 1
@@ -206,4 +240,4 @@ def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int 
         small = rej[(h[rej] < min_step) & (status[rej] == TRACKING)]
         status[small] = np.where(t[small] < endgame_t, ENDGAME, FAILED)
     status[status == TRACKING] = FAILED
-    return TrackResult(X, t, status, steps, rejected, complex(gamma), hom[3])
+    return X, t, status, steps, rejected

@@ -37,12 +37,17 @@ import sympy
 
 from ..errors import InputError, ModelError
 from ..homotopy import PolySystem, monomial_form, solve_polynomials
+from ..homotopy.parameter import ParameterFamily, build_start_set, cached_start_set, structure_key, track_parameters
 from .errors import NoAssemblyError
 from .loopmodel import LoopModel
 from .results import LoopSolution
 
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
-           "HomotopyModes", "CHOP"]
+           "HomotopyModes", "CHOP", "parameter_family", "generic_parameters", "start_set_key", "start_set",
+           "homotopy_solve_batch", "homotopy_modes_batch", "START_METHODS"]
+
+#: how homotopy_solve starts: every path of the total-degree homotopy, or the cached generic start set
+START_METHODS = ("total_degree", "parameter")
 
 #: term coefficients below CHOP × the row's largest are rounding, set to zero
 CHOP = 1e-12
@@ -72,14 +77,17 @@ class PolynomialSystem:
         return self.system_at(np.zeros(len(self.parameters)) + 0.3).degrees
 
     def coefficients(self, values) -> np.ndarray:
-        """C (B, m, T) for actuated values (B, k) or (k,) (``parameters`` order)."""
-        v = np.atleast_2d(np.asarray(values, dtype=float))
+        """C (B, m, T) for actuated values (B, k) or (k,) (``parameters`` order); complex values (a generic
+        parameter point) give the holomorphic continuation (cos, sin of a complex angle)."""
+        v = np.atleast_2d(np.asarray(values, dtype=complex if np.iscomplexobj(values) else float))
         if v.shape[-1] != len(self.parameters):
             raise InputError(f"{len(self.parameters)} actuated values needed ({[str(p) for p in self.parameters]}), "
                              f"got shape {np.shape(values)}")
         flat = self.coefficient_function(*v.T)
         m, T = self.coefficient_exprs.shape
-        C = np.stack([np.broadcast_to(np.asarray(c, dtype=complex), (len(v),)) for c in flat], -1)
+        C = np.empty((len(v), m * T), dtype=complex)
+        for j, c in enumerate(flat):                    # a constant entry broadcasts down its column
+            C[:, j] = c
         return C.reshape(len(v), m, T)
 
     def system_at(self, values) -> PolySystem:
@@ -174,14 +182,81 @@ def polynomial_system(lm: LoopModel) -> PolynomialSystem:
     return PolynomialSystem(lm, tuple(variables), tuple(named), tuple(eqs), E, Cx, slots, fn, tuple(kept))
 
 
-def homotopy_solve(ps: PolynomialSystem, actuated: Mapping, *, seed: int = 0, max_paths: int = 20000):
+def homotopy_solve(ps: PolynomialSystem, actuated: Mapping, *, seed: int = 0, max_paths: int = 20000,
+                   start: str = "total_degree"):
     """(HomotopyResult, q (k, nq)): every isolated solution of the closure for one set of actuated values
-    (a mapping name -> value), and the tree coordinates of the real ones (in ``result.real`` order)."""
+    (a mapping name -> value), and the tree coordinates of the real ones (in ``result.real`` order).
+
+    ``start="total_degree"`` tracks all Π d_i paths; ``start="parameter"`` only the paths of the cached
+    generic start set (:func:`start_set`), along the parameter homotopy (docs/homotopy.md)."""
     values = ps.loop_model.actuated_values(actuated, "actuated")
     if values.ndim != 1:
-        raise InputError("homotopy_solve takes one set of actuated values (scalars), not a batch")
+        raise InputError("homotopy_solve takes one set of actuated values (scalars), not a batch "
+                         "(homotopy_solve_batch takes many)")
+    if start not in START_METHODS:
+        raise InputError(f"homotopy_solve: start must be one of {START_METHODS}, got {start!r}")
+    if start == "parameter":
+        [r], [q] = homotopy_solve_batch(ps, values[None], seed=seed, max_paths=max_paths)
+        return r, q
     r = solve_polynomials(ps.system_at(values), seed=seed, max_paths=max_paths)
     return r, ps.to_q(r.solutions[r.real], values)
+
+
+def parameter_family(ps: PolynomialSystem) -> ParameterFamily:
+    """The closure as a family F(x; p) over its actuated values p (complex allowed)."""
+    return ParameterFamily(ps.exponents, ps.coefficients, len(ps.parameters))
+
+
+def _is_angle(ps: PolynomialSystem) -> np.ndarray:
+    kinds = ps.loop_model.coordinate_kinds()
+    return np.array([kinds[i] == "R" for i in ps.loop_model.actuated], bool)
+
+
+def start_set_key(ps: PolynomialSystem) -> str:
+    """The structure hash of the start set: the monomials E, which coefficients depend on the actuated
+    values, which actuated values are angles, and the coefficients at a fixed probe point (they carry the
+    geometry: a start set belongs to one geometry) — no names, nothing the user typed."""
+    pars = set(ps.parameters)
+    varies = np.array([[bool(sympy.sympify(c).free_symbols & pars) for c in row] for row in ps.coefficient_exprs])
+    ang = _is_angle(ps)
+    k = len(ps.parameters)
+    probe = np.where(ang, 0.37 + 0.11 * np.arange(k), ps.loop_model.scale * (0.83 + 0.07 * np.arange(k)))
+    C = ps.coefficients(probe[None].astype(complex)).ravel() + 0.0                 # + 0.0: no −0
+    digits = " ".join(f"{v.real:.12e},{v.imag:.12e}" for v in C)                 # 13 significant digits
+    return structure_key(ps.exponents, varies, ang, digits, np.array(ps.loop_model.scale))
+
+
+def generic_parameters(ps: PolynomialSystem, seed: int) -> np.ndarray:
+    """A random complex parameter point (k,) of the mechanism's size: lengths L (1 + ¼ z), angles
+    2π u + ¼ i v (z complex normal, u uniform, v normal; seeded)."""
+    rng = np.random.default_rng(seed)
+    k = len(ps.parameters)
+    z = rng.standard_normal(k) + 1j * rng.standard_normal(k)
+    ang = 2 * np.pi * rng.random(k) + 0.25j * rng.standard_normal(k)
+    return np.where(_is_angle(ps), ang, ps.loop_model.scale * (1.0 + 0.25 * z))
+
+
+def start_set(ps: PolynomialSystem, *, max_paths: int = 20000):
+    """The mechanism's :class:`~linkwork.homotopy.parameter.StartSet`: loaded from the disk cache (keyed
+    by :func:`start_set_key`) or made by two total-degree solves at :func:`generic_parameters`."""
+    key = start_set_key(ps)
+    fam = parameter_family(ps)
+    return cached_start_set(key, len(ps.variables),
+                            lambda: build_start_set(fam, generic_parameters(ps, int(key[:8], 16)), max_paths=max_paths))
+
+
+def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_paths: int = 20000):
+    """(results, qs): per set of actuated values — ``values`` an array (K, k) in ``parameters`` order or
+    a mapping name -> array (K,) — its HomotopyResult (``counts["paths"]`` = the start set's size) and the
+    tree coordinates (r, nq) of its real solutions; all K × S paths tracked in one batch."""
+    if isinstance(values, Mapping):
+        values = ps.loop_model.actuated_values(values, "actuated")
+    V = np.atleast_2d(np.asarray(values, dtype=float))
+    if V.ndim != 2 or V.shape[1] != len(ps.parameters) or not np.all(np.isfinite(V)):
+        raise InputError(f"homotopy_solve_batch: finite values (K, {len(ps.parameters)}) needed, got {np.shape(values)}")
+    st = start_set(ps, max_paths=max_paths)
+    results = track_parameters(parameter_family(ps), st, V, seed=seed)
+    return results, [ps.to_q(r.solutions[r.real], v) for r, v in zip(results, V)]
 
 
 class HomotopyModes(list):
@@ -210,31 +285,58 @@ def _distinct_configurations(lm: LoopModel, q: np.ndarray) -> list:
     return keep
 
 
-def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0) -> HomotopyModes:
-    """Every real assembly mode of ``mechanism`` for one set of ``actuated`` values, by the total-degree
-    homotopy on its polynomial closure: a :class:`HomotopyModes` list (one LoopSolution per distinct
-    configuration: equal body poses count once), its ``report`` saying how every path ended.  The list is
-    complete (with probability one) only when ``report["complete"]``.  Raises NoAssemblyError when no real
-    solution exists (the report's counts in the message).
+def _modes(lm: LoopModel, r, q, start: str) -> HomotopyModes:
+    """The HomotopyModes (maybe empty) of one result r and its real solutions' coordinates q."""
+    report = dict(r.counts, complete=bool(r.complete), method="homotopy", start=start)
+    keep = _distinct_configurations(lm, q) if len(q) else []
+    cert = r.certified[r.real]
+    res = np.abs(lm.phi(q[keep])).max(-1) if keep else np.zeros(0)
+    out = HomotopyModes(LoopSolution(lm, q[k], res[i], np.int64(0), np.bool_(res[i] <= 1e-10 * lm.scale ** 2))
+                        for i, k in enumerate(keep))
+    out.report = dict(report, modes=len(keep), mode_certified=[bool(cert[k]) for k in keep])
+    out.result = r
+    return out
+
+
+def _compiled(mechanism, actuated):
+    if not isinstance(actuated, Mapping):
+        raise InputError(f"actuated must map joint names to values, got {type(actuated).__name__}")
+    lm = mechanism.compile(tuple(actuated) if set(actuated) != set(mechanism.actuated) else None)
+    return lm, cached_polynomial_system(lm)
+
+
+def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0, start: str = "total_degree") -> HomotopyModes:
+    """Every real assembly mode of ``mechanism`` for one set of ``actuated`` values, by homotopy on its
+    polynomial closure (``start``: "total_degree", or "parameter" from the cached generic start set): a
+    :class:`HomotopyModes` list (one LoopSolution per distinct configuration: equal body poses count once),
+    its ``report`` saying how every path ended.  The list is complete (with probability one) only when
+    ``report["complete"]``.  Raises NoAssemblyError when no real solution exists (the report's counts in
+    the message).
 
     >>> from linkwork.mechanisms.parallel import slider_crank
     >>> modes = homotopy_modes(slider_crank(1.0, 3.0), {"theta": 0.0})
     >>> sorted(round(float(s.q["s"]), 9) for s in modes), modes.report["complete"], modes.report["mode_certified"]
     ([-2.0, 4.0], True, [True, True])
     """
-    if not isinstance(actuated, Mapping):
-        raise InputError(f"actuated must map joint names to values, got {type(actuated).__name__}")
-    lm = mechanism.compile(tuple(actuated) if set(actuated) != set(mechanism.actuated) else None)
-    ps = cached_polynomial_system(lm)
-    r, q = homotopy_solve(ps, actuated, seed=seed)
-    report = dict(r.counts, complete=bool(r.complete), method="homotopy")
-    if not len(q):
-        raise NoAssemblyError(f"no real assembly mode for actuated values {dict(actuated)}: homotopy counts {report}")
-    keep = _distinct_configurations(lm, q)
-    cert = r.certified[r.real]
-    res = np.abs(lm.phi(q[keep])).max(-1)
-    out = HomotopyModes(LoopSolution(lm, q[k], res[i], np.int64(0), np.bool_(res[i] <= 1e-10 * lm.scale ** 2))
-                        for i, k in enumerate(keep))
-    out.report = dict(report, modes=len(keep), mode_certified=[bool(cert[k]) for k in keep])
-    out.result = r
+    lm, ps = _compiled(mechanism, actuated)
+    r, q = homotopy_solve(ps, actuated, seed=seed, start=start)
+    out = _modes(lm, r, q, start)
+    if not len(out):
+        rep = {k: v for k, v in out.report.items() if k not in ("modes", "mode_certified")}
+        raise NoAssemblyError(f"no real assembly mode for actuated values {dict(actuated)}: homotopy counts {rep}")
     return out
+
+
+def homotopy_modes_batch(mechanism, actuated: Mapping, *, seed: int = 0) -> list:
+    """:func:`homotopy_modes` for many sets of actuated values at once (a mapping name -> array (K,)), by
+    the parameter homotopy from the cached start set, all paths in one batch: a list of K
+    :class:`HomotopyModes` (an empty one, with its report, where nothing assembles).
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> out = homotopy_modes_batch(four_bar(4.0, 1.0, 3.0, 3.5), {"theta2": [0.1, 0.5, 0.9]})
+    >>> [(len(m), m.report["paths"], m.report["finite"], m.report["complete"]) for m in out]
+    [(2, 2, 2, True), (2, 2, 2, True), (2, 2, 2, True)]
+    """
+    lm, ps = _compiled(mechanism, actuated)
+    results, qs = homotopy_solve_batch(ps, actuated, seed=seed)
+    return [_modes(lm, r, q, "parameter") for r, q in zip(results, qs)]

@@ -1,0 +1,111 @@
+"""All assembly modes by parameter homotopy from the cached start set, against multistart LM given the same time.
+
+For the 4-bar (4, 1, 3, 3.5), the planar 3-RPR and the lecture's 3-RPS in SS form: the start set (made
+once by two total-degree solves at a random complex parameter point, then read from the disk cache), then a
+batch of K random actuated value sets solved by ``homotopy_solve_batch`` (all K × S paths in one batch):
+ms per instance, complex and real solutions per second, and the total-degree homotopy per instance for
+comparison.  Then multistart Levenberg–Marquardt (``lw.assembly_modes``, ``distinct="configuration"``)
+on the same instances with as many starts as fit in the homotopy's time per instance (calibrated on a
+first run): the fraction of the homotopy's real modes it finds (a real mode is found when a multistart
+mode has the same passive coordinates, angles wrapped, to 1e-6).
+
+Run: ``python -m benchmarks.bench_homotopy`` (``--quick``: fewer instances).  Timings with
+``time.perf_counter``, one run each (the machine's load shows in them).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import linkwork as lw
+from linkwork.loops.polynomial import homotopy_solve, homotopy_solve_batch, polynomial_system, start_set
+from linkwork.mechanisms.parallel import four_bar, planar_3rpr, three_rps_ss
+
+BASE = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]]
+PLATFORM = [[0.0, 0.0], [0.4, 0.0], [0.2, 0.3]]
+
+
+def cases(rng, k):
+    """(name, mechanism, values (k, n_actuated)) of the three benchmarks."""
+    rpr = planar_3rpr(BASE, PLATFORM)
+    home = np.array([float(rpr.home[n]) for n in rpr.compile().actuated_names])
+    return [("4-bar", four_bar(4.0, 1.0, 3.0, 3.5), rng.uniform(-np.pi, np.pi, (k, 1))),
+            ("3-RPR", rpr, home * rng.uniform(0.8, 1.25, (k, 3))),
+            ("3-RPS (SS)", three_rps_ss(0.7, 1.0), rng.uniform(0.8, 1.3, (k, 3)))]
+
+
+def found_fraction(lm, q_hom, modes) -> tuple:
+    """(homotopy real modes that multistart found, of how many)."""
+    pas = list(lm.passive)
+    got = np.array([s.q_tree[pas] for s in modes]).reshape(len(modes), len(pas))
+    hit = sum(bool(len(got)) and np.min(np.abs(np.angle(np.exp(1j * (got - row[pas])))).max(1)) < 1e-6
+              for row in q_hom)
+    return hit, len(q_hom)
+
+
+def multistart(m, names, values, n_starts):
+    try:
+        return lw.assembly_modes(m, dict(zip(names, map(float, values))), n_starts=n_starts,
+                                 distinct="configuration")
+    except lw.ConvergenceError:                         # NoAssemblyError: nothing closed
+        return []
+
+
+def calibrate(m, names, values, budget_s: float) -> int:
+    """The number of multistart starts that takes ``budget_s``: a + b n fitted to runs of 50 and 400."""
+    t = []
+    multistart(m, names, values, 50)                    # warm-up (caches, first calls)
+    for n in (50, 400):
+        t0 = time.perf_counter()
+        multistart(m, names, values, n)
+        t.append(time.perf_counter() - t0)
+    b = max((t[1] - t[0]) / 350, 1e-9)
+    a = max(t[0] - 50 * b, 0.0)
+    return int(min(max(1, (budget_s - a) / b), 20000))
+
+
+def bench_one(name, m, V, n_total_degree: int = 2) -> dict:
+    lm = m.compile()
+    ps = polynomial_system(lm)
+    t0 = time.perf_counter()
+    st = start_set(ps)
+    t_start = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    results, qs = homotopy_solve_batch(ps, V)
+    t_batch = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for v in V[:n_total_degree]:
+        homotopy_solve(ps, dict(zip(lm.actuated_names, map(float, v))))
+    t_td = (time.perf_counter() - t0) / n_total_degree
+    per = t_batch / len(V)
+    n_starts = calibrate(m, lm.actuated_names, V[0], per)
+    hit = total = 0
+    t0 = time.perf_counter()
+    for v, q in zip(V, qs):
+        h, n = found_fraction(lm, q, multistart(m, lm.actuated_names, v, n_starts))
+        hit, total = hit + h, total + n
+    t_ms = (time.perf_counter() - t0) / len(V)
+    return dict(name=name, S=len(st.solutions), paths_td=int(st.counts[2]), source=st.source, t_start=t_start,
+                K=len(V), ms=1e3 * per, complex_per_s=sum(r.counts["finite"] for r in results) / t_batch,
+                real_per_s=sum(r.counts["real"] for r in results) / t_batch, td_ms=1e3 * t_td,
+                complete=all(r.complete for r in results), n_starts=n_starts, ms_ms=1e3 * t_ms, hit=hit, total=total)
+
+
+def main(argv=None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    k = 5 if "--quick" in argv else 20
+    rows = [bench_one(*c) for c in cases(np.random.default_rng(0), k)]
+    print("| mechanism | start set (paths → S) | start set | K | ms / instance | complex sol/s | real sol/s "
+          "| total degree ms / instance | all complete | multistart starts (ms / instance) | real modes found by multistart |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['name']} | {r['paths_td']} → {r['S']} | {r['source']} {r['t_start']:.3g} s | {r['K']} | {r['ms']:.1f} "
+              f"| {r['complex_per_s']:.0f} | {r['real_per_s']:.0f} | {r['td_ms']:.0f} | {r['complete']} "
+              f"| {r['n_starts']} ({r['ms_ms']:.1f}) | {r['hit']} of {r['total']} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,248 @@
+"""Parameter homotopy from a cached generic instance: track only the paths that can end finite.
+
+A family F(x; p) of polynomial systems (exponents E shared, coefficients C(p) holomorphic in the
+parameters p ∈ ℂᵏ) has, for p outside a proper analytic subset (the discriminant), the same number N of
+isolated finite solutions; the *start set* is the N solutions at one random complex p_g.  For the
+user's parameters p_u the homotopy (Morgan & Sommese, *Coefficient-parameter polynomial continuation*,
+1989; Sommese & Wampler 2005, ch. 7)
+
+    H(x, t) = F(x; p(s(t))),   p(s) = (1 − s) p_u + s p_g,   s(t) = γ t / (1 + (γ − 1) t),
+
+(γ a random unit complex number: the gamma trick on the parameter segment, s(1) = 1, s(0) = 0) is
+tracked from the start set at t = 1 to t = 0.  With probability one in γ the path in parameter space
+misses the discriminant for t ∈ (0, 1], and every isolated solution of F(x; p_u) is the end of a path.
+N paths instead of the total degree Π d_i (3-RPR: 6 instead of 256).  Tracking is projective (the
+degrees d of the generic system), with the predictor–corrector of :func:`~linkwork.homotopy.tracker.track`;
+H_t = F^h(X; ∂C/∂t), ∂C/∂t = (central difference of C along dp/dt) — only the predictor uses it.
+Each row of the squared-up system is divided by its largest |coefficient| at p_u (constant in t).
+
+**Completeness rests on the start set**: it is made by the total-degree homotopy at p_g twice, with
+two γ's and patches (seeds 0 and 1); it is accepted only if neither run failed, jumped or ended
+singular and both found the same solutions (the stabilisation evidence).  :func:`cached_start_set` stores
+it on disk (``cache_dir()/homotopy``, an ``.npz`` of complex arrays read with ``allow_pickle=False``, its
+key and a SHA-256 checksum checked on load; a corrupt or mismatched file is discarded with a warning).
+
+>>> E = np.array([[2], [0]])                                        # x² − p
+>>> fam = ParameterFamily(E, lambda P: np.stack([np.ones(len(P)), -P[:, 0]], -1)[:, None, :], 1)
+>>> st = build_start_set(fam, np.array([0.3 + 0.8j]))
+>>> len(st.solutions), st.counts.tolist()                           # 2 solutions, twice, of 2 paths
+(2, [2, 2, 2])
+>>> [r] = track_parameters(fam, st, np.array([[4.0]]))
+>>> sorted(np.round(r.solutions[:, 0].real, 12).tolist()), r.counts["paths"], r.complete
+([-2.0, 2.0], 2, True)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import warnings
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..engines.generated_source import cache_dir
+from ..errors import ConvergenceError, InputError
+from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_paths
+from .system import PolySystem
+from .tracker import projective_starts, projective_terms, random_patch, track
+
+__all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters", "structure_key",
+           "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION"]
+
+#: bump when the start-set file's layout or its construction changes (old files then do not match)
+START_SET_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ParameterFamily:
+    """F(x; p) = C(p) · x^E: ``exponents`` E (T, n), ``coefficients`` a function P (N, k) complex →
+    C (N, m, T) complex (holomorphic in P), ``n_params`` k."""
+
+    exponents: np.ndarray
+    coefficients: Callable
+    n_params: int
+
+    def system(self, P) -> PolySystem:
+        """The PolySystem of parameter sets P (B, k) (B coefficient groups)."""
+        return PolySystem(self.exponents, self.coefficients(np.atleast_2d(np.asarray(P, dtype=complex))))
+
+
+@dataclass(frozen=True)
+class StartSet:
+    """The finite solutions (S, n) of a family at its generic parameters ``p_generic`` (k,), ``counts``
+    [S, the second run's count, total-degree paths per run], ``key`` (its structure hash, "" if none)
+    and ``source`` ("built" or "disk")."""
+
+    solutions: np.ndarray
+    p_generic: np.ndarray
+    counts: np.ndarray
+    key: str = ""
+    source: str = "built"
+
+
+def _same_points(a, b, tol: float = 1e-6) -> bool:
+    if a.shape != b.shape:
+        return False
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1) <= tol * (1 + np.linalg.norm(a, axis=1))[:, None]
+    return bool(d.any(1).all() and d.any(0).all())
+
+
+def build_start_set(family: ParameterFamily, p_generic, *, seeds=(0, 1), max_paths: int = 20000) -> StartSet:
+    """The start set at ``p_generic`` by the total-degree homotopy, run once per seed (different γ and
+    patch); ConvergenceError unless every run is complete (no failed path, no jump), has no singular
+    solution, and all runs give the same solutions."""
+    p = np.asarray(p_generic, dtype=complex).reshape(family.n_params)
+    F = family.system(p[None])
+    runs = [solve_polynomials(F, seed=s, max_paths=max_paths) for s in seeds]
+    for s, r in zip(seeds, runs):
+        if not r.complete or r.counts["singular"]:
+            raise ConvergenceError(f"the generic instance's total-degree solve (seed {s}) is not clean: counts "
+                                   f"{r.counts}; residual {float(np.max(r.residuals, initial=0.0)):.3g}")
+    if not all(_same_points(runs[0].solutions, r.solutions) for r in runs[1:]):
+        raise ConvergenceError("the generic start set did not stabilise: counts "
+                               f"{[r.counts['finite'] for r in runs]} over seeds {list(seeds)}")
+    counts = np.array([runs[0].counts["finite"], runs[-1].counts["finite"], runs[0].counts["paths"]], np.int64)
+    return StartSet(runs[0].solutions.astype(complex), p, counts)
+
+
+def _evaluator(family, d, patch, Pu, pg, w, gamma, squared):
+    """evaluate(X, t, group) → (H, H_X, H_t) of the parameter homotopy (see the module)."""
+    E = family.exponents
+
+    def coeffs(P, g):
+        return squared(family.coefficients(P)) / w[g]
+
+    def evaluate(X, t, g):
+        den = 1.0 + (gamma - 1.0) * t
+        s, ds = gamma * t / den, gamma / den ** 2
+        P = (1.0 - s)[:, None] * Pu[g] + s[:, None] * pg
+        v = (pg - Pu[g]) * ds[:, None]                                      # dp/dt
+        nv = np.maximum(np.linalg.norm(v, axis=1), 1e-300)
+        h = (1e-6 * np.maximum(np.linalg.norm(P, axis=1), np.linalg.norm(pg)) / nv)[:, None]
+        Ct = (coeffs(P + h * v, g) - coeffs(P - h * v, g)) / (2.0 * h[:, :, None])
+        f, J, ft = projective_terms(E, d, X, coeffs(P, g), Ct)
+        H = np.concatenate([f, (X @ patch - 1.0)[:, None]], 1)
+        HX = np.concatenate([J, np.broadcast_to(patch, (len(X), 1, len(patch)))], 1)
+        Ht = np.concatenate([ft, np.zeros((len(X), 1))], 1)
+        return H, HX, Ht
+
+    return evaluate
+
+
+def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-10,
+                     residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
+                     merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000) -> list:
+    """One :class:`~linkwork.homotopy.HomotopyResult` per parameter set in ``P_user`` (B, k): the start
+    set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ, the patch and the
+    squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`."""
+    Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
+    if Pu.shape[-1] != family.n_params or Pu.ndim != 2:
+        raise InputError(f"track_parameters: parameter sets (B, {family.n_params}) needed, got {np.shape(P_user)}")
+    pg = np.asarray(start.p_generic, dtype=complex)
+    Cg = family.coefficients(pg[None])
+    n = family.exponents.shape[1]
+    if Cg.shape[1] < n:
+        raise InputError(f"{Cg.shape[1]} equations in {n} unknowns: solutions are not isolated")
+    d_full = PolySystem(family.exponents, Cg).degrees
+
+    def squared(C):
+        return square_up_coefficients(C, d_full, n, seed)
+
+    d = PolySystem(family.exponents, squared(Cg)).degrees
+    Cu = family.coefficients(Pu)
+    Csq = squared(Cu)
+    w = np.abs(Csq).max(-1, keepdims=True)
+    w = np.where(w > 0, w, 1.0)
+    B, S = len(Pu), len(start.solutions)
+    patch = random_patch(n + 1, seed)
+    gamma = np.exp(2j * np.pi * np.random.default_rng(seed + 104729).random())
+    ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)
+    X0 = np.tile(projective_starts(start.solutions, patch), (B, 1))
+    X, _, status, _, _ = track(ev, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
+                               max_steps=max_steps)
+    opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
+                infinity_tol=infinity_tol)
+    Fsq = PolySystem(family.exponents, Csq / w)
+    x, kind = end_points(Fsq, X, status, patch, opts, np.repeat(np.arange(B), S))
+    Cn = normalise_rows(Cu)
+    return [summarise_paths(Fsq.group(b), PolySystem(family.exponents, Cn[b]), X[b * S:(b + 1) * S],
+                            status[b * S:(b + 1) * S], patch, opts, (x[b * S:(b + 1) * S], kind[b * S:(b + 1) * S]))
+            for b in range(B)]
+
+
+def structure_key(*parts) -> str:
+    """SHA-256 (hex) of arrays and strings (their dtype, shape and bytes) and START_SET_VERSION."""
+    h = hashlib.sha256(f"linkwork-start-set-{START_SET_VERSION}".encode())
+    for p in parts:
+        a = np.ascontiguousarray(p) if not isinstance(p, str) else None
+        h.update(p.encode() if a is None else f"{a.dtype.str}{a.shape}".encode() + a.tobytes())
+    return h.hexdigest()
+
+
+def start_set_path(key: str) -> Path | None:
+    """``cache_dir()/homotopy/start-<key>.npz``, or None when there is no writable cache directory."""
+    base = cache_dir()
+    if base is None:
+        return None
+    try:
+        (base / "homotopy").mkdir(exist_ok=True)
+    except OSError:
+        return None
+    return base / "homotopy" / f"start-{key[:40]}.npz"
+
+
+def _checksum(key: str, p, sols, counts) -> str:
+    return structure_key(key, np.asarray(p, complex), np.asarray(sols, complex), np.asarray(counts, np.int64))
+
+
+def save_start_set(path: Path, st: StartSet) -> None:
+    """Write ``st`` to ``path`` atomically (a temporary file, then a rename): arrays only, no pickle."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, key=np.array(st.key), solutions=st.solutions.astype(complex),
+                     p_generic=st.p_generic.astype(complex), counts=st.counts.astype(np.int64),
+                     checksum=np.array(_checksum(st.key, st.p_generic, st.solutions, st.counts)))
+        os.replace(tmp, path)
+    except OSError:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load_start_set(path: Path, key: str, n_vars: int) -> StartSet | None:
+    """The start set stored at ``path`` if its key, shapes and checksum are right; else None, after a
+    one-line warning (the file is then rebuilt by the caller)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            k, sols, p, counts, ck = (z[f] for f in ("key", "solutions", "p_generic", "counts", "checksum"))
+        ok = (str(k) == key and sols.dtype == complex and sols.ndim == 2 and sols.shape[1] == n_vars
+              and counts.shape == (3,) and str(ck) == _checksum(key, p, sols, counts))
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+        ok, why = False, type(e).__name__
+    else:
+        why = "key or checksum mismatch"
+    if not ok:
+        warnings.warn(f"linkwork: discarded the homotopy start-set cache file {path.name} ({why}); rebuilding it",
+                      stacklevel=3)
+        return None
+    return StartSet(sols, p, counts, key, "disk")
+
+
+def cached_start_set(key: str, n_vars: int, build: Callable[[], StartSet]) -> StartSet:
+    """The start set of structure ``key``: from the disk cache if a valid file is there, else ``build()``
+    (then stored)."""
+    path = start_set_path(key)
+    if path is not None and path.exists():
+        st = load_start_set(path, key, n_vars)
+        if st is not None:
+            return st
+    st = build()
+    st = StartSet(st.solutions, st.p_generic, st.counts, key, "built")
+    if path is not None:
+        save_start_set(path, st)
+    return st
