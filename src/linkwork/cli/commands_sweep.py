@@ -1,7 +1,7 @@
 """The command ``sweep``: inputs sampled over ranges, outputs written to a CSV (and/or NPY files), plotted.
 
 A tree, or a grid (two or more ranges) of a closed loop, is :func:`linkwork.sweep`
-(in-process or on Dask, every sample of a closed loop solved from the same start);
+(in-process or on Dask; a closed loop's grid filled by continuation on the start's assembly mode);
 one range of a closed loop follows one assembly mode step by step
 (:func:`linkwork.follow`, in pieces of ``--chunk`` samples for the progress bar).
 
@@ -199,8 +199,8 @@ def _fields(ctx, outputs, with_rates: bool) -> list:
 
 
 def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
-    """A tree, or a grid of a closed loop: :func:`linkwork.sweep`, in-process or on Dask, every
-    sample of a closed loop solved from the same start (samples that do not assemble: nan)."""
+    """A tree, or a grid of a closed loop: :func:`linkwork.sweep`, in-process or on Dask, the
+    closed loop's grid filled from the start on one assembly mode (samples not reached: nan)."""
     rn = [r[0] for r in ranges]
     spec = {n: (a, b, k) for n, a, b, k in ranges}
     spec.update({n: v for n, v in fixed.items() if n not in spec})

@@ -58,12 +58,13 @@ from .motion import LoopMotion, motion
 from .results import LoopSolution
 from .singularities import SingularityReport, classify_singularity
 from .continuation import follow
+from .grid import GridSolution, solve_grid
 from .solver import assembly_modes, levenberg_marquardt, resolve_actuated, solve
 
 __all__ = [
     "Mechanism", "LoopModel", "LoopSolution", "LoopMotion", "SingularityReport",
     "LoopWarning", "SingularityWarning", "MobilityWarning", "NoAssemblyError",
-    "solve", "assembly_modes", "follow", "motion", "classify_singularity",
+    "solve", "assembly_modes", "follow", "solve_grid", "GridSolution", "motion", "classify_singularity",
     "constraints", "constraint_jacobian", "constraint_bias", "constraint_equations", "JOINT_ROWS",
     "MechanismJoint", "MechanismSpec", "ClosureRow", "ClosurePlan", "Direction", "Difference", "cut_rows",
     "levenberg_marquardt", "resolve_actuated", "point_frame_motion",

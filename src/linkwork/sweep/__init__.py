@@ -40,7 +40,11 @@ Per chunk:
   assemble have ``converged = False`` and NaN outputs (their actuated inputs are
   kept in ``q``).  Then :func:`linkwork.motion` for the rates (``qd``, ``qdd``);
   samples at a direct singularity keep their positions and get NaN rates.  The
-  tree's kinematics of the solved coordinates comes from the tree engine above.
+  tree's kinematics of the solved coordinates comes from the tree engine above;
+* **closed loops over a grid of two or more ranges**: one assembly mode, by continuation
+  from neighbours (:func:`linkwork.loops.grid.solve_grid`, solved once per process, each
+  chunk taking its rows; see :mod:`linkwork.sweep.chunk`): samples not reached from the
+  seed without crossing a singularity are not assembled, revolute angles wrapped to (−π, π].
 
 >>> import numpy as np, linkwork as lw
 >>> from linkwork.sweep import sweep

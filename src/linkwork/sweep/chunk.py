@@ -6,7 +6,14 @@
   the nearest assembled sample before it (after it, if none is before), in up to
   :data:`~linkwork.sweep.plan.RETRIES` rounds; then :func:`linkwork.motion` for the rates
   (samples at a direct singularity keep their positions and get NaN rates); samples that
-  do not assemble have NaN outputs (their actuated inputs are kept in ``q``).
+  do not assemble have NaN outputs (their actuated inputs are kept in ``q``);
+* **closed-loop grids of two or more ranges** (:func:`is_loop_grid`): the whole grid is solved once
+  per process by continuation from neighbours on the seed's assembly mode
+  (:func:`linkwork.loops.grid.solve_grid`, the seed the grid sample nearest the guess; memoised,
+  :data:`GRID_MEMO`), and each chunk takes its rows: one assembly mode, revolute passive angles
+  wrapped to (−π, π]; samples not reached from the seed without crossing a singularity are not
+  assembled (a LoopWarning says how many).  The fill is sequential, so on Dask each worker repeats
+  it once; the chunks and their fields stay as they are.
 
 Then the plan's fields are taken from the kinematics (:func:`extract`).
 
@@ -28,20 +35,24 @@ from pathlib import Path
 import numpy as np
 
 from ..engines import kinematics as engine_kinematics
-from ..errors import SingularityError
+from ..errors import ConvergenceError, SingularityError
 from ..kinematics import Kinematics
-from ..loops import LoopSolution, SingularityWarning, classify_singularity, motion, solve
+from ..loops import LoopSolution, LoopWarning, SingularityWarning, classify_singularity, motion, solve
+from ..loops.grid import solve_grid
 from ..model import Model
 from ..platform import frame_of_points
 from ..points import point_kinematics
-from .inputs import Grid
+from .inputs import Grid, linspace_at
 from .plan import RETRIES, ChunkPlan, Job
 from .store import write_chunk
 
-__all__ = ["ChunkOut", "KIN_ARRAYS", "run_chunk", "extract"]
+__all__ = ["ChunkOut", "KIN_ARRAYS", "GRID_MEMO", "run_chunk", "extract", "is_loop_grid"]
 
 #: the array fields of a Kinematics result
 KIN_ARRAYS = ("R_WB", "p_WB", "w_WB_B", "v_WB_B", "alpha_WB_B", "a_WB_B")
+#: grid continuations kept per process (a grid's chunks share one fill)
+GRID_MEMO = 2
+_GRIDS: list = []
 
 
 @dataclass(frozen=True)
@@ -104,6 +115,49 @@ def _warm_retries(mech, plan: ChunkPlan, x, q, conv, res, it) -> None:
         conv[rows] = True
         res[rows] = np.asarray(sub.residual)[got]
         it[rows] += np.asarray(sub.iterations)[got]
+
+
+def is_loop_grid(plan: ChunkPlan, x) -> bool:
+    """Whether a chunk's inputs are a closed loop's grid of two or more ranges (solved by grid continuation)."""
+    return plan.kind == "loop" and isinstance(x, Grid) and sum(k > 1 for _, _, _, k in x.axes) >= 2
+
+
+def _grid_solution(mech, plan: ChunkPlan, grid: Grid):
+    """:func:`linkwork.loops.solve_grid` of the whole grid, memoised per process (the latest
+    :data:`GRID_MEMO` ones): every chunk of the grid takes its rows from one fill."""
+    key = (grid, plan.input_names, None if plan.guess is None else np.asarray(plan.guess).tobytes(), plan.tol)
+    for m, k, sol in _GRIDS:
+        if m is mech and k == key:
+            return sol
+    spec = {plan.input_names[c]: linspace_at(a, b, k, np.arange(k)) for c, a, b, k in grid.axes}
+    spec.update({plan.input_names[c]: v for c, v in grid.fixed})
+    try:
+        sol = solve_grid(mech, spec, plan.guess, tol=plan.tol)
+    except ConvergenceError:                        # no sample of the grid assembles from the guess
+        sol = None
+    _GRIDS.insert(0, (mech, key, sol))
+    del _GRIDS[GRID_MEMO:]
+    return sol
+
+
+def _grid_rows(mech, plan: ChunkPlan, grid: Grid, lo: int, hi: int, caught: list):
+    """Rows lo..hi of the grid's continuation: (q (n, nq), converged, residual, iterations)."""
+    sol = _grid_solution(mech, plan, grid)
+    if sol is None:
+        n, nq = hi - lo, mech.compile(plan.input_names).tree.nq
+        q = np.full((n, nq), np.nan)
+        q[:, list(mech.compile(plan.input_names).actuated)] = grid.rows(lo, hi)
+        return q, np.zeros(n, dtype=bool), np.full(n, np.nan), np.zeros(n, dtype=np.int64)
+    nq = sol.q_tree.shape[-1]
+    conv = np.array(sol.converged.reshape(-1)[lo:hi], dtype=bool)
+    res = np.array(sol.residual.reshape(-1)[lo:hi], dtype=float)
+    out = (np.array(sol.q_tree.reshape(-1, nq)[lo:hi]), conv, res,
+           np.array(sol.iterations.reshape(-1)[lo:hi], dtype=np.int64))
+    if not conv.all():
+        text = ("a grid sample is not reached from the seed's assembly mode without crossing a singularity "
+                "(outside the workspace, or only in another mode): marked as not assembled")
+        caught.extend([warnings.WarningMessage(LoopWarning(text), LoopWarning, __file__, 0)] * int(np.sum(~conv)))
+    return out
 
 
 def _solve_chunk(mech, plan: ChunkPlan, x: np.ndarray):
@@ -216,10 +270,11 @@ def _masked(kin: Kinematics, failed, bad_rates) -> Kinematics:
     return Kinematics(kin.model, **vals)
 
 
-def _loop_chunk(mech, plan: ChunkPlan, x, qd, qdd, caught: list):
-    """(kinematics, coordinates, solver results, failures) of a closed-loop chunk."""
+def _loop_chunk(mech, plan: ChunkPlan, x, qd, qdd, caught: list, grid=None):
+    """(kinematics, coordinates, solver results, failures) of a closed-loop chunk (``grid``: (Grid, lo, hi)
+    of a loop grid, solved by continuation)."""
     lm = mech.compile(plan.input_names)
-    q, conv, res, it = _solve_chunk(mech, plan, x)
+    q, conv, res, it = _solve_chunk(mech, plan, x) if grid is None else _grid_rows(mech, plan, *grid, caught)
     n_failed = int(np.sum(~conv))
     safe_q = q.copy()
     if n_failed:
@@ -267,7 +322,8 @@ def run_chunk(system, plan: ChunkPlan, job: Job, reuse: dict | None = None) -> C
                         None if qdd is None else np.ascontiguousarray(qdd), reuse)
         coords = {"q": q, "qd": qd, "qdd": qdd}
     else:
-        kin, coords, loop, n_failed = _loop_chunk(system, plan, x, qd, qdd, caught)
+        grid = (job.x, job.lo, job.hi) if is_loop_grid(plan, job.x) else None
+        kin, coords, loop, n_failed = _loop_chunk(system, plan, x, qd, qdd, caught, grid)
     fields = extract(system, plan, kin, coords, loop)
     if job.out_dir is not None:
         write_chunk(Path(job.out_dir), plan.fields, job.lo, job.hi, fields)

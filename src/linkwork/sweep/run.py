@@ -344,7 +344,8 @@ def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = 
     ``f(done, total)``, or an object with ``update(n)``/``close()``.  Closed loops:
     ``guess`` (the start, selecting the assembly mode; default the home),
     ``warm_start`` (retry failed samples from their assembled neighbours, see
-    :mod:`linkwork.sweep.chunk`), ``tol``, ``max_iter`` as for :func:`linkwork.solve`.
+    :mod:`linkwork.sweep.chunk`; a grid of two or more ranges is always filled by continuation
+    from neighbours on the guess's assembly mode instead), ``tol``, ``max_iter`` as for :func:`linkwork.solve`.
     ``engine`` (:mod:`linkwork.engines`): ``"auto"``, ``"numpy"``, ``"generic"`` (the
     generic Numba kernel; ImportError without Numba; alias ``"fast"``) or ``"generated"`` (a
     kernel generated for the model by :func:`linkwork.compile_kinematics`: seconds to compile
