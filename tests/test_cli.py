@@ -215,6 +215,7 @@ def test_ascii_terminal_gets_ascii(tmp_path):
     check_numbers(r.stdout, *DEFAULT_INPUTS)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not SCRIPT.exists(), reason=f"no installed linkwork script next to {sys.executable}")
 def test_unknown_subcommand_is_one_line_exit_2():
     r = run([str(SCRIPT), "frobnicate"])

@@ -529,6 +529,7 @@ def _sympify_text(text, extra):
     return sp.sympify(text, locals=extra)
 
 
+@pytest.mark.slow
 def test_symbolic_planar_3r_is_the_closed_form(capsys):
     import sympy as sp
 
@@ -558,6 +559,7 @@ def test_symbolic_planar_3r_is_the_closed_form(capsys):
     assert all(l.startswith(("%", "R = ", "p = ")) for l in tex.splitlines() if l)
 
 
+@pytest.mark.slow
 def test_symbolic_three_rps_ss_gives_the_lecture_eta(capsys):
     """η_ij = 3b² − 3a² + lᵢ² + lⱼ² + lᵢlⱼcᵢcⱼ − 2lᵢlⱼsᵢsⱼ − 3b lᵢcᵢ − 3b lⱼcⱼ (docs/closed-loops.md)."""
     import sympy as sp
@@ -658,6 +660,7 @@ def test_sweep_slider_crank_history(tmp_path, capsys):
     assert shape[0] > 300 and ink > 0.01
 
 
+@pytest.mark.slow
 def test_sweep_grid_and_the_progress_bar(tmp_path, capsys):
     out_csv = tmp_path / "ws.csv"
     run_main(["sweep", "three_rps", "--range", "l1=1.0:1.4:3", "l2=0.9:1.1:2", "--set", "l3=0.8", "-o", str(out_csv),

@@ -16,9 +16,11 @@ from helpers import erd_robots_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAGES = sorted(p.name for p in DOCS.glob("*.md") if "```python" in p.read_text(encoding="utf-8"))
-#: pages whose blocks run 10⁶-point sweeps: the full suite only
-SLOW = {"sweep.md"}
+#: tutorial.md's blocks are run, and their output checked, by test_tutorial.py
+PAGES = sorted(p.name for p in DOCS.glob("*.md")
+               if "```python" in p.read_text(encoding="utf-8") and p.name != "tutorial.md")
+#: pages whose blocks run 10⁶-point sweeps or start subprocesses: the full suite only
+SLOW = {"sweep.md", "json.md", "symbolic.md"}
 
 
 def python_blocks(text: str) -> list[str]:

@@ -97,6 +97,7 @@ def test_closed_loop_pictures_include_the_cut_joints():
     assert n_lines_with == n_lines_without + len(extra["links"])
 
 
+@pytest.mark.slow
 def test_distance_constraints_are_dashed(tmp_path):
     m = lw.mechanisms.three_rps_ss(0.7, 1.0)
     sol = lw.solve(m, {"l1": 1.2, "l2": 1.0, "l3": 0.8})

@@ -86,6 +86,7 @@ def test_four_bar_has_the_two_freudenstein_assemblies(theta2):
         assert np.abs(lm.phi(q)).max() < 1e-12 * lm.scale ** 2
 
 
+@pytest.mark.slow
 def test_four_bar_generic_counts_on_random_instances():
     rng = np.random.default_rng(42)
     for _ in range(6):
@@ -98,6 +99,7 @@ def test_four_bar_generic_counts_on_random_instances():
         assert r.counts["real"] == len(ref) and r.counts["certified"] == len(ref)
 
 
+@pytest.mark.slow
 def test_slider_crank_matches_its_closed_form_in_any_units():
     for scale in (1e-3, 1.0, 1e3):
         r_, l_, e_ = 1.0 * scale, 3.0 * scale, 0.3 * scale
@@ -211,6 +213,7 @@ def test_many_parameter_sets_in_one_batch():
         assert r.counts["real"] == len(freudenstein_theta4(d, a, b, c, t2))
 
 
+@pytest.mark.slow
 def test_actuated_order_and_tiny_mechanisms():
     # actuated listed against the tree order, and a 3-RPR in nanometres: the same modes
     m = planar_3rpr(BASE, PLATFORM)
@@ -276,6 +279,7 @@ def test_four_bar_batch_by_parameter_homotopy(tmp_path, monkeypatch):
         homotopy_solve_batch(ps, np.ones((3, 2)))
 
 
+@pytest.mark.slow
 def test_modes_batch_and_a_changed_geometry_gets_its_own_start_set(tmp_path, monkeypatch):
     from linkwork.loops.polynomial import homotopy_modes, homotopy_modes_batch, start_set, start_set_key
     monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
@@ -336,6 +340,7 @@ def test_lecture_3rps_ss_by_parameter_homotopy_equals_total_degree(tmp_path, mon
     assert np.min(np.abs(qs[0][:, th] - [1.236, 1.348, 0.217]).max(1)) < 1e-3   # the lecture's fsolve answer
 
 
+@pytest.mark.slow
 def test_parameter_homotopy_in_any_units(tmp_path, monkeypatch):
     from linkwork.loops.polynomial import homotopy_solve_batch, start_set_key
     monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))

@@ -243,6 +243,7 @@ def test_out_dir_memory_is_bounded_by_the_chunk(tmp_path):
 
 
 # ============================================================== engines, plans
+@pytest.mark.slow
 def test_engine_names_aliases_and_the_manifest():
     """engine= takes the library's names (numpy, generic, generated, auto) and the older fast/compiled; the
     manifest records the canonical name of the engine that ran ('auto': numpy below FAST_MIN samples)."""

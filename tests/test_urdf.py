@@ -120,7 +120,11 @@ def test_poses_velocities_classical_accelerations_match_pinocchio(name):
     print(f"{name}: max |linkwork − pinocchio| over motion = {worst:.1e}")
 
 
-@pytest.mark.parametrize("name", CASES)
+#: the big robots' Jacobian comparisons run in the full suite; the editing loop keeps the small ones
+JACOBIAN_CASES = [pytest.param(n, marks=pytest.mark.slow) if n in ("anymal_c", "talos") else n for n in CASES]
+
+
+@pytest.mark.parametrize("name", JACOBIAN_CASES)
 def test_jacobians_of_every_link_match_pinocchio(name):
     model, pm, perm, fids = _loaded(name)
     q = np.random.default_rng(7).uniform(-2.0, 2.0, (N_STATES, model.nq))
