@@ -145,8 +145,27 @@ def _joint_limits(jt: str, limits, where: str):
     return check_limits(limits, where)
 
 
+class _Lookups:
+    """The look-ups that a mechanism and its frozen snapshot share (both have ``joints``, ``points``,
+    ``point_R``)."""
+
+    def joint(self, name: str) -> MechanismJoint:
+        """The joint called ``name``."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise InputError(f"no joint named {name!r}; joints are {[j.name for j in self.joints]}")
+
+    def point_rotation(self, name: str) -> np.ndarray:
+        """R_BF of a named point's frame in its body's frame (identity unless the point was oriented)."""
+        if name not in self.points:
+            raise InputError(f"no point named {name!r}; points are {list(self.points)}")
+        R = self.point_R.get(name)
+        return np.eye(3) if R is None else R
+
+
 @dataclass(frozen=True, eq=False)
-class MechanismSpec:
+class MechanismSpec(_Lookups):
     """A frozen description of a mechanism (:meth:`Mechanism.freeze`); the same attributes as the builder.
 
     ``key`` is the value of the whole description (hashable; equal descriptions have equal
@@ -169,26 +188,13 @@ class MechanismSpec:
     cut: tuple
     key: tuple
 
-    def joint(self, name: str) -> MechanismJoint:
-        """The joint called ``name``."""
-        for j in self.joints:
-            if j.name == name:
-                return j
-        raise InputError(f"no joint named {name!r}; joints are {[j.name for j in self.joints]}")
-
-    def point_rotation(self, name: str) -> np.ndarray:
-        """R_BF of a named point's frame in its body's frame (identity unless the point was oriented)."""
-        if name not in self.points:
-            raise InputError(f"no point named {name!r}; points are {list(self.points)}")
-        R = self.point_R.get(name)
-        return np.eye(3) if R is None else R
 
     def compile(self, actuated: Sequence[str] | None = None) -> LoopModel:
         """The compiled mechanism for ``actuated`` (default: the declared set), memoised on (key, actuated)."""
         return loop_model(self, self.actuated if actuated is None else tuple(actuated))
 
 
-class Mechanism:
+class Mechanism(_Lookups):
     """Bodies and joints forming a graph that may contain loops (the ground is ``"ground"``).
 
     Build it with :meth:`add_joint` (bodies are created by naming them),
@@ -261,19 +267,6 @@ class Mechanism:
         """Joints the spanning tree must not take (they become constraints)."""
         return self._cut
 
-    def joint(self, name: str) -> MechanismJoint:
-        """The joint called ``name``."""
-        for j in self.joints:
-            if j.name == name:
-                return j
-        raise InputError(f"no joint named {name!r}; joints are {[j.name for j in self.joints]}")
-
-    def point_rotation(self, name: str) -> np.ndarray:
-        """R_BF of a named point's frame in its body's frame (identity unless the point was oriented)."""
-        if name not in self.points:
-            raise InputError(f"no point named {name!r}; points are {list(self.points)}")
-        R = self.point_R.get(name)
-        return np.eye(3) if R is None else R
 
     # ------------------------------------------------------------------ building
     def _check_new_joint(self, name, parent, child, where):
