@@ -188,7 +188,6 @@ class MechanismSpec(_Lookups):
     cut: tuple
     key: tuple
 
-
     def compile(self, actuated: Sequence[str] | None = None) -> LoopModel:
         """The compiled mechanism for ``actuated`` (default: the declared set), memoised on (key, actuated)."""
         return loop_model(self, self.actuated if actuated is None else tuple(actuated))
@@ -266,7 +265,6 @@ class Mechanism(_Lookups):
     def cut(self) -> tuple:
         """Joints the spanning tree must not take (they become constraints)."""
         return self._cut
-
 
     # ------------------------------------------------------------------ building
     def _check_new_joint(self, name, parent, child, where):

@@ -44,7 +44,7 @@ from .results import LoopSolution
 
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
            "HomotopyModes", "CHOP", "parameter_family", "generic_parameters", "start_set_key", "start_set",
-           "homotopy_solve_batch", "homotopy_modes_batch", "START_METHODS"]
+           "homotopy_solve_batch", "homotopy_modes_batch", "real_mode_counts", "START_METHODS"]
 
 #: how homotopy_solve starts: every path of the total-degree homotopy, or the cached generic start set
 START_METHODS = ("total_degree", "parameter")
@@ -340,3 +340,38 @@ def homotopy_modes_batch(mechanism, actuated: Mapping, *, seed: int = 0) -> list
     lm, ps = _compiled(mechanism, actuated)
     results, qs = homotopy_solve_batch(ps, actuated, seed=seed)
     return [_modes(lm, r, q, "parameter") for r, q in zip(results, qs)]
+
+
+def real_mode_counts(mechanism, grid: Mapping, fixed: Mapping | None = None, *, seed: int = 0):
+    """(counts, n_complex) over a 2-D slice of actuator space: ``grid`` maps two actuated names to 1-D
+    arrays a (n1,), b (n2,), ``fixed`` gives the other actuated values.  counts[i, j] is the number of
+    real assembly modes (distinct configurations, as :func:`homotopy_modes`) at (a[i], b[j]), or −1
+    where the solve was not complete; n_complex is the start set's size S, the generic number of complex
+    solutions, so 0 ≤ counts ≤ S.  All n1 · n2 · S paths of the parameter homotopy run in one batch.
+    The count changes only across direct-kinematic singularities (two real modes meet and turn complex).
+
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> import numpy as np
+    >>> m = four_bar(4.0, 1.0, 3.0, 3.5)
+    >>> counts, S = real_mode_counts(m, {"theta2": np.linspace(0.0, 6.0, 4), "phi3": [0.0]})
+    Traceback (most recent call last):
+    ...
+    linkwork.errors.InputError: real_mode_counts: phi3 is not an actuated value of the mechanism (theta2)
+    """
+    fixed = dict(fixed or {})
+    names = list(grid)
+    if len(names) != 2 or set(names) & set(fixed):
+        raise InputError(f"real_mode_counts: grid needs exactly two actuated names not in fixed, got {names}")
+    unknown = [k for k in names + list(fixed) if k not in mechanism.actuated]
+    if unknown:
+        raise InputError(f"real_mode_counts: {', '.join(unknown)} is not an actuated value of the mechanism "
+                         f"({', '.join(mechanism.actuated)})")
+    a, b = (np.asarray(grid[k], dtype=float) for k in names)
+    if a.ndim != 1 or b.ndim != 1 or not (a.size and b.size) or not np.all(np.isfinite(np.r_[a, b])):
+        raise InputError(f"real_mode_counts: two finite 1-D arrays needed, got shapes {a.shape}, {b.shape}")
+    A, B = np.meshgrid(a, b, indexing="ij")
+    values = {names[0]: A.ravel(), names[1]: B.ravel()}
+    values.update({k: np.full(A.size, float(v)) for k, v in fixed.items()})
+    out = homotopy_modes_batch(mechanism, values, seed=seed)
+    counts = np.array([len(m) if m.report["complete"] else -1 for m in out], dtype=int).reshape(A.shape)
+    return counts, int(out[0].report["paths"])
