@@ -6,7 +6,8 @@ origin, where the joint location is the joint frame's origin
 ``p_WP + R_WP p_PJ``.  Revolute joints are circles, prismatic joints squares,
 the ground a triangle; named frames are dots, and ``frames=True`` draws each
 body's x/y/z axes in red/green/blue.  :func:`animate` writes a GIF along a batch,
-:func:`sweep_plot` the histories or the workspace of a sweep (``linkwork sweep --plot``).
+:func:`sweep_plot` the histories or the workspace of a sweep (``linkwork sweep --plot``),
+:func:`mode_count_map` how many real assembly modes there are over a 2-D slice of actuator space.
 
 >>> import linkwork as lw
 >>> m = lw.mechanisms.planar_3r(1.0, 0.8, 0.5)
@@ -25,7 +26,7 @@ from .errors import InputError
 from .kinematics import Kinematics
 from .points import point_kinematics
 
-__all__ = ["draw", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot"]
+__all__ = ["draw", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
 
 
 def pyplot():
@@ -275,3 +276,43 @@ def sweep_plot(path, header: Sequence[str], rows: Sequence[Sequence[float]], swe
         ax.set_title(f"{title + ': ' if title else ''}workspace over {', '.join(swept)} (colour: {swept[0]})")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+def mode_count_map(mechanism, ranges, fixed=None, ax=None, title: str | None = None, seed: int = 0):
+    """A map of the number of real assembly modes over a 2-D slice of actuator space: ``ranges`` maps two
+    actuated names to 1-D arrays a (n1,), b (n2,) (the x and y axes), ``fixed`` the other actuated
+    values.  The counts are :func:`linkwork.loops.polynomial.real_mode_counts` (parameter homotopy from
+    the cached start set, all n1 · n2 instances in one batch); cell (i, j) is coloured by counts[i, j]
+    (one colour per count 0 … S, S the generic number of complex solutions; grey where the solve was
+    not complete).  The colour boundaries are the direct-kinematic singularities, where two real modes
+    meet and turn into a complex pair.  Returns the figure (drawn into ``ax`` if given); ``fig.counts``
+    and ``fig.n_complex`` hold the numbers.
+
+    >>> from linkwork.mechanisms.parallel import slider_crank
+    >>> mode_count_map(slider_crank(1.0, 3.0), {"theta": [0.0, 1.0], "s": [0.0]})
+    Traceback (most recent call last):
+    ...
+    linkwork.errors.InputError: real_mode_counts: grid and fixed must name the actuated values theta once each, got theta, s
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    from .loops.polynomial import real_mode_counts
+
+    plt = pyplot()
+    counts, S = real_mode_counts(mechanism, ranges, fixed, seed=seed)
+    (na, a), (nb, b) = ((k, np.asarray(v, dtype=float)) for k, v in ranges.items())
+    fig = ax.figure if ax is not None else plt.figure(figsize=(6, 5))
+    ax = ax if ax is not None else fig.add_subplot()
+    colours = ["0.75"] + [plt.get_cmap("viridis", S + 1)(k) for k in range(S + 1)]
+    norm = BoundaryNorm(np.arange(-1.5, S + 1.5), len(colours))
+    mesh = ax.pcolormesh(a, b, counts.T, cmap=ListedColormap(colours), norm=norm, shading="nearest")
+    bar = fig.colorbar(mesh, ax=ax, ticks=np.arange(-1, S + 1))
+    bar.ax.set_yticklabels(["incomplete"] + [str(k) for k in range(S + 1)])
+    bar.set_label(f"real assembly modes (of {S} complex)")
+    ax.set_xlabel(na)
+    ax.set_ylabel(nb)
+    fixed_text = ", ".join(f"{k} = {float(v):.4g}" for k, v in (fixed or {}).items())
+    ax.set_title(title or f"{getattr(mechanism, 'name', 'mechanism')}: real assembly modes"
+                 + (f" ({fixed_text})" if fixed_text else ""))
+    fig.counts, fig.n_complex = counts, S
+    return fig

@@ -350,22 +350,27 @@ def real_mode_counts(mechanism, grid: Mapping, fixed: Mapping | None = None, *, 
     solutions, so 0 ≤ counts ≤ S.  All n1 · n2 · S paths of the parameter homotopy run in one batch.
     The count changes only across direct-kinematic singularities (two real modes meet and turn complex).
 
-    >>> from linkwork.mechanisms.parallel import four_bar
-    >>> import numpy as np
-    >>> m = four_bar(4.0, 1.0, 3.0, 3.5)
-    >>> counts, S = real_mode_counts(m, {"theta2": np.linspace(0.0, 6.0, 4), "phi3": [0.0]})
-    Traceback (most recent call last):
-    ...
-    linkwork.errors.InputError: real_mode_counts: phi3 is not an actuated value of the mechanism (theta2)
+    A five-bar (cranks 1 at pivots 1 apart, distal links 1.2): 2 real modes where the elbows are closer
+    than 2.4, none where they are farther apart:
+
+    >>> from linkwork.loops.mechanism import Mechanism
+    >>> five = (Mechanism("five_bar", actuated=["theta1", "theta2"], cut=["pe"])
+    ...         .add_joint("theta1", "R", "ground", "prox1")
+    ...         .add_joint("phi1", "R", "prox1", "dist1", xyz=(1.0, 0, 0))
+    ...         .add_joint("theta2", "R", "ground", "prox2", xyz=(1.0, 0, 0))
+    ...         .add_joint("phi2", "R", "prox2", "dist2", xyz=(1.0, 0, 0))
+    ...         .add_joint("pe", "R", "dist1", "dist2", xyz=(1.2, 0, 0), child_xyz=(1.2, 0, 0)))
+    >>> counts, S = real_mode_counts(five, {"theta1": [0.0, 3.0], "theta2": [-1.0, 2.0]})
+    >>> counts.tolist(), S
+    ([[2, 2], [0, 2]], 2)
     """
     fixed = dict(fixed or {})
     names = list(grid)
     if len(names) != 2 or set(names) & set(fixed):
         raise InputError(f"real_mode_counts: grid needs exactly two actuated names not in fixed, got {names}")
-    unknown = [k for k in names + list(fixed) if k not in mechanism.actuated]
-    if unknown:
-        raise InputError(f"real_mode_counts: {', '.join(unknown)} is not an actuated value of the mechanism "
-                         f"({', '.join(mechanism.actuated)})")
+    if sorted(names + list(fixed)) != sorted(mechanism.actuated):
+        raise InputError(f"real_mode_counts: grid and fixed must name the actuated values "
+                         f"{', '.join(mechanism.actuated)} once each, got {', '.join(names + list(fixed))}")
     a, b = (np.asarray(grid[k], dtype=float) for k in names)
     if a.ndim != 1 or b.ndim != 1 or not (a.size and b.size) or not np.all(np.isfinite(np.r_[a, b])):
         raise InputError(f"real_mode_counts: two finite 1-D arrays needed, got shapes {a.shape}, {b.shape}")
