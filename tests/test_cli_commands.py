@@ -585,6 +585,7 @@ def test_symbolic_three_rps_ss_gives_the_lecture_eta(capsys):
             assert abs(float(e.subs(sub)) - float(eta(i, j).subs(sub))) < 1e-9
 
 
+@pytest.mark.slow
 def test_symbolic_loop_rows_name_what_they_constrain(capsys):
     out = run_main(["symbolic", "four_bar"], capsys).out
     assert "Φ₁ [phi4: x position]:" in out and "identically 0 (a dependent row)" in out

@@ -180,6 +180,7 @@ def test_symbolic_puma_under_10_s_and_equal_to_numeric_puma():
     assert_matches(d, f(q, qd, qdd, *[vals[str(s)] for s in d.params]), reference(num, q, qd, qdd))
 
 
+@pytest.mark.slow
 def test_symbolic_point_coordinates_are_parameters():
     x, y = sp.symbols("x y", real=True)
     m = lw.mechanisms.puma560()
@@ -189,6 +190,7 @@ def test_symbolic_point_coordinates_are_parameters():
     assert_matches(d, d.to_function()(q, qd, qdd, 0.1, -0.3), reference(m, q, qd, qdd, point=[0.1, 0.0, -0.3]))
 
 
+@pytest.mark.slow
 def test_only_the_needed_inputs_are_arguments():
     m = lw.mechanisms.puma560()
     assert derive(m, ("p", "R")).inputs == ("q",)

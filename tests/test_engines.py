@@ -58,6 +58,7 @@ def test_every_joint_case_of_the_joint_room_is_a_branch():
         assert f"AT_{name.upper()} = {cols.start}\n" in src
 
 
+@pytest.mark.slow
 def test_generator_is_deterministic_and_reads_only_what_each_case_uses():
     a, b = generate.generic_source(), generate.generic_source()
     assert a == b

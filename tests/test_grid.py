@@ -171,6 +171,7 @@ def test_one_range_grid_equals_follow():
     assert np.abs(sol.q_tree[:, rc]).max() <= np.pi
 
 
+@pytest.mark.slow
 def test_distance_coupler_four_bar_full_turn():
     """The repro 4-bar with a distance coupler, where the output link reverses: all 181 samples, as follow."""
     m = load_mechanism(REPRO / "fourbar_dist.toml")
@@ -241,6 +242,7 @@ def test_command_line_grid_of_the_issue(tmp_path, capsys):
                                B1 + L2 * np.stack([np.cos(ang), np.sin(ang)], -1), rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_seed_outside_the_workspace_falls_back_to_the_nearest_assembled_sample(five_bar):
     a1, a2 = axes(9)
     t1, t2 = np.meshgrid(a1, a2, indexing="ij")
@@ -259,6 +261,7 @@ def test_seed_outside_the_workspace_falls_back_to_the_nearest_assembled_sample(f
     np.testing.assert_allclose(res["q"][:, 0], np.repeat([4.0, 4.1, 4.2], 3))
 
 
+@pytest.mark.slow
 def test_three_dimensional_grid_of_the_3rps():
     """An n-D grid: the SS-pair 3-RPS over (l1, l2, l3); near the home every sample solved on its own is in the
     home's mode, so the fill must find exactly those samples and the same platform positions."""

@@ -63,6 +63,7 @@ def test_five_bar_counts_equal_the_closed_form(five_bar):
         assert n == counts[i, j]
 
 
+@pytest.mark.slow
 def test_five_bar_axes_swap_and_scale(five_bar):
     a, b = T1[::2], T2[::2]
     counts, _ = real_mode_counts(five_bar, {"theta1": a, "theta2": b})
@@ -85,6 +86,7 @@ def test_fixed_values_and_input_errors(five_bar):
         real_mode_counts(four_bar(4.0, 1.0, 3.0, 3.5), {"theta2": T1, "phi3": T2})
 
 
+@pytest.mark.slow
 def test_mode_count_map_is_a_picture_of_the_counts(five_bar, tmp_path):
     from matplotlib.image import imread
 

@@ -364,6 +364,7 @@ def test_symbolic_equals_numeric_on_random_trees(kw):
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_symbolic_constants_substituted_equal_numeric():
     """planar_3r() with symbolic lengths: substitute numbers, or pass them as an argument."""
     m = lw.mechanisms.planar_3r()

@@ -299,6 +299,7 @@ def test_real_robot_mimic_joints_are_named():
         load_urdf(_erd_robots_dir() / ROBOTS["panda"][0])
 
 
+@pytest.mark.slow
 def test_deep_chain_needs_no_recursion():
     n = 2000
     links = [f"l{k}" for k in range(n + 1)]
