@@ -14,6 +14,7 @@ catches any wrong term (those are O(1)).
 from __future__ import annotations
 
 import hashlib
+import math
 import importlib.metadata
 import re
 from pathlib import Path
@@ -232,3 +233,18 @@ def random_loop(n: int, cut: str, seed: int):
     Ra, pa = kin.R_WB[ia], kin.p_WB[ia]
     m.add_joint("close", cut, f"b{k}", f"b{n}", xyz=Ra.T @ (p_W - pa), R=Ra.T @ R_W, child_xyz=r_c, child_R=R_c)
     return m, q0
+
+
+# ----------------------------------------------------------------------------- closed forms
+def four_bar_pin(theta2, sign=1, a=1.0, b=3.0, c=3.5, d=4.0):
+    """The coupler–rocker pin C of a four-bar (crank a from the origin, coupler b, rocker c pivoting at
+    D = (d, 0)): an intersection of the circles |C − B| = b and |C − D| = c, with B = a (cos θ2, sin θ2).
+    ``sign`` +1 is the one left of B → D (the shipped file's mode), −1 the other.  Returns (x, y, 0)."""
+    B = np.array([a * math.cos(theta2), a * math.sin(theta2)])
+    D = np.array([d, 0.0])
+    e = np.linalg.norm(D - B)
+    u = (D - B) / e
+    along = (b * b - c * c + e * e) / (2 * e)
+    h = math.sqrt(b * b - along * along)
+    C = B + along * u + sign * h * np.array([-u[1], u[0]])
+    return np.array([C[0], C[1], 0.0])

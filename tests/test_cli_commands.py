@@ -31,7 +31,7 @@ import linkwork as lw
 from linkwork import report
 from linkwork.cli import main
 
-from helpers import console_matches, doc_blocks
+from helpers import console_matches, doc_blocks, four_bar_pin
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 RPS_SET = ["--set", "l1=1.2", "l2=1.0", "l3=0.8"]
@@ -221,17 +221,10 @@ def slider_crank(theta, r=1.0, l=3.0):
     return r * math.cos(theta) + D, -r * math.sin(theta) - r * r * math.sin(theta) * math.cos(theta) / D
 
 
-def four_bar_C(theta2, a=1.0, b=3.0, c=3.5, d=4.0):
-    """The coupler–rocker pin C of the shipped four-bar (ground 4, crank 1, coupler 3, rocker 3.5), the
-    intersection of |C − B| = b and |C − D| = c left of B → D (the file's assembly mode)."""
-    B = np.array([a * math.cos(theta2), a * math.sin(theta2)])
-    D = np.array([d, 0.0])
-    e = np.linalg.norm(D - B)
-    u = (D - B) / e
-    along = (b * b - c * c + e * e) / (2 * e)
-    h = math.sqrt(b * b - along * along)
-    C = B + along * u + h * np.array([-u[1], u[0]])
-    return np.array([C[0], C[1], 0.0])
+def four_bar_C(theta2):
+    """The coupler–rocker pin C of the shipped four-bar (ground 4, crank 1, coupler 3, rocker 3.5) in the
+    file's assembly mode (left of B → D): :func:`helpers.four_bar_pin`."""
+    return four_bar_pin(theta2)
 
 
 # ============================================================== analyze

@@ -19,6 +19,7 @@ import linkwork as lw
 from linkwork.cli import main
 from linkwork.errors import InputError
 from linkwork.loops.solver import AssemblyModes, ModesReport, distinct_modes, output_frame
+from helpers import four_bar_pin
 from linkwork.mechanisms.parallel import four_bar, stewart_gough, stewart_gough_ss, three_rps_ss
 
 RPS_MODES_Z = (0.7603, 0.9434, 0.6058, 0.4975)     # docs/closed-loops.md: centroid z of the 8 modes, ±
@@ -39,16 +40,9 @@ def _sg_lengths(p=(0.05, -0.03, 1.0)):
     return {f"l{i + 1}": float(np.linalg.norm(np.asarray(p) + PLAT[i] - BASE[i])) for i in range(6)}
 
 
-def _rocker_angles(theta2, a=1.0, b=3.0, c=3.5, d=4.0):
-    """Both θ₄ of the four-bar: C on |C − B| = b and |C − D| = c (the two circle intersections)."""
-    B = np.array([a * math.cos(theta2), a * math.sin(theta2)])
-    D = np.array([d, 0.0])
-    e = np.linalg.norm(D - B)
-    u = (D - B) / e
-    along = (b * b - c * c + e * e) / (2 * e)
-    h = math.sqrt(b * b - along * along)
-    n = np.array([-u[1], u[0]])
-    return sorted(math.atan2(*(B + along * u + s * h * n - D)[::-1]) for s in (1, -1))
+def _rocker_angles(theta2, d=4.0):
+    """Both θ₄ of the four-bar: the angles of C − D for the two circle intersections (helpers.four_bar_pin)."""
+    return sorted(math.atan2(*(four_bar_pin(theta2, s)[:2] - (d, 0.0))[::-1]) for s in (1, -1))
 
 
 def _keys_fit(x: dict, schema: dict) -> None:
