@@ -9,8 +9,15 @@ on the same instances with as many starts as fit in the homotopy's time per inst
 first run): the fraction of the homotopy's real modes it finds (a real mode is found when a multistart
 mode has the same passive coordinates, angles wrapped, to 1e-6).
 
-Run: ``python -m benchmarks.bench_homotopy`` (``--quick``: fewer instances).  Timings with
-``time.perf_counter``, one run each (the machine's load shows in them).
+Then the compiled tracker (:mod:`linkwork.homotopy.compiled`, the default of ``track_parameters`` when
+the family has an atom form) against the NumPy reference loop (the same family without ``atoms``) on the
+same K = 20 and K = 200 instances, in one run: ms per instance for the whole ``track_parameters`` call and
+for the tracking alone (the rest is the NumPy end game and the per-instance summary: Newton at t = 0,
+merging, SVD, α-test), the CPU time of the compiled tracking (``time.process_time``: with one Numba thread
+(``NUMBA_NUM_THREADS=1``) the cost per core, unaffected by other processes' load), and the threads used.
+
+Run: ``python -m benchmarks.bench_homotopy`` (``--quick``: fewer instances; ``--tracker``: only the
+compiled-vs-NumPy table).  Timings with ``time.perf_counter``, one run each (the machine's load shows in them).
 """
 
 from __future__ import annotations
@@ -21,7 +28,10 @@ import time
 import numpy as np
 
 import linkwork as lw
-from linkwork.loops.polynomial import homotopy_solve, homotopy_solve_batch, polynomial_system, start_set
+import linkwork.homotopy.parameter as parameter_module
+from linkwork.homotopy import ParameterFamily, track_parameters
+from linkwork.loops.polynomial import (homotopy_solve, homotopy_solve_batch, parameter_family, polynomial_system,
+                                       start_set)
 from linkwork.mechanisms.parallel import four_bar, planar_3rpr, three_rps_ss
 
 BASE = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]]
@@ -94,9 +104,70 @@ def bench_one(name, m, V, n_total_degree: int = 2) -> dict:
                 complete=all(r.complete for r in results), n_starts=n_starts, ms_ms=1e3 * t_ms, hit=hit, total=total)
 
 
+class _Timed:
+    """Wraps ``parameter_module.<name>`` (the tracker that track_parameters calls) and sums its time."""
+
+    def __init__(self, name):
+        self.name, self.seconds, self.cpu = name, 0.0, 0.0
+        self.inner = getattr(parameter_module, name)
+
+    def __enter__(self):
+        def timed(*a, **k):
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                return self.inner(*a, **k)
+            finally:
+                self.seconds += time.perf_counter() - t0
+                self.cpu += time.process_time() - c0
+        setattr(parameter_module, self.name, timed)
+        return self
+
+    def __exit__(self, *exc):
+        setattr(parameter_module, self.name, self.inner)
+
+
+def bench_tracker(name, m, V) -> dict:
+    """ms per instance of track_parameters, compiled vs NumPy reference, on the instances V (K, k)."""
+    ps = polynomial_system(m.compile())
+    st, fam = start_set(ps), parameter_family(ps)
+    ref = ParameterFamily(fam.exponents, fam.coefficients, fam.n_params)       # atoms=None: the NumPy loop
+    track_parameters(fam, st, V[:2])                                           # compile / load the kernel
+    out = dict(name=name, K=len(V), S=len(st.solutions))
+    for label, f, inner in (("compiled", fam, "track_compiled"), ("numpy", ref, "track")):
+        with _Timed(inner) as tm:
+            t0 = time.perf_counter()
+            rs = track_parameters(f, st, V)
+            total = time.perf_counter() - t0
+        out[label] = (1e3 * total / len(V), 1e3 * tm.seconds / len(V), all(r.complete for r in rs),
+                      [r.counts["finite"] for r in rs], 1e3 * tm.cpu / len(V))
+    out["same"] = out["compiled"][3] == out["numpy"][3]
+    return out
+
+
+def tracker_table(rng, sizes=(20, 200)) -> None:
+    import numba
+    print(f"\ncompiled tracker vs NumPy reference ({numba.get_num_threads()} Numba threads)")
+    print("| mechanism | paths / instance | K | compiled: ms / instance (tracking only) | compiled tracking, CPU ms "
+          "/ instance | NumPy: ms / instance (tracking only) | speed-up, tracking | all complete | same counts |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for k in sizes:
+        for name, m, V in cases(rng, k):
+            r = bench_tracker(name, m, V)
+            c, n = r["compiled"], r["numpy"]
+            print(f"| {name} | {r['S']} | {k} | {c[0]:.2f} ({c[1]:.2f}) | {c[4]:.2f} | {n[0]:.1f} ({n[1]:.1f}) "
+                  f"| {n[1] / c[1]:.0f}× "
+                  f"| {c[2] and n[2]} | {r['same']} |")
+
+
 def main(argv=None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     k = 5 if "--quick" in argv else 20
+    if "--tracker" not in argv:
+        modes_table(k)
+    tracker_table(np.random.default_rng(1), (k, 10 * k))
+
+
+def modes_table(k: int) -> None:
     rows = [bench_one(*c) for c in cases(np.random.default_rng(0), k)]
     print("| mechanism | start set (paths → S) | start set | K | ms / instance | complex sol/s | real sol/s "
           "| total degree ms / instance | all complete | multistart starts (ms / instance) | real modes found by multistart |")

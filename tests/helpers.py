@@ -248,3 +248,44 @@ def four_bar_pin(theta2, sign=1, a=1.0, b=3.0, c=3.5, d=4.0):
     h = math.sqrt(b * b - along * along)
     C = B + along * u + sign * h * np.array([-u[1], u[0]])
     return np.array([C[0], C[1], 0.0])
+
+
+def _rot(axis: str, t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return {"x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]), "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[axis]
+
+
+def puma560_ik(R_W6, p_W6, d1=0.672, a2=0.4318, d3=0.15005, a3=0.0203, d4=0.4318) -> np.ndarray:
+    """The PUMA 560's closed-form inverse kinematics (standard DH of ``lw.mechanisms.puma560``): the
+    8 solutions (8, 6) of a generic reachable pose — shoulder (X ≷ 0) × elbow (±acos) × wrist flip —
+    written from the DH table alone (no linkwork call), angles in (−π, π].
+
+    Frame 1 = Rz(q1) Tz(d1) Rx(π/2) has x1 = (cos q1, sin q1, 0), y1 = ẑ, z1 = (sin q1, −cos q1, 0); the
+    wrist centre (origin of frames 4…6, as a4 = a5 = a6 = d5 = d6 = 0) is w = p − d1 ẑ = X x1 + Y y1 + d3 z1
+    with (X, Y) = Rz(q2) [(a2, 0) + Rz(q3) (a3, d4)]:
+        q1 = atan2(w_y, w_x) − atan2(−d3, X),  X = ±√(w_x² + w_y² − d3²),  Y = w_z;
+        a3 cos q3 − d4 sin q3 = (X² + Y² − a2² − a3² − d4²) / (2 a2) = ρ cos(q3 + γ),  ρ = |(a3, d4)|,
+        γ = atan2(d4, a3);   q2 = atan2(Y, X) − atan2(a3 s3 + d4 c3, a2 + a3 c3 − d4 s3).
+    The wrist: R_36 = Rz(q4) Rx(π/2) Rz(q5) Rx(−π/2) Rz(q6) = Rz(q4) Ry(−q5) Rz(q6) = R_03ᵀ R_W6 with
+    R_03 = Rz(q1) Rx(π/2) Rz(q2 + q3) Rx(−π/2): ZYZ angles, two branches (q4 + π, −q5, q6 + π)."""
+    R_W6, p = np.asarray(R_W6, float), np.asarray(p_W6, float)
+    w = p - np.array([0.0, 0.0, d1])
+    rho, gam = math.hypot(a3, d4), math.atan2(d4, a3)
+    out = []
+    for X in (math.sqrt(w[0] ** 2 + w[1] ** 2 - d3 ** 2), -math.sqrt(w[0] ** 2 + w[1] ** 2 - d3 ** 2)):
+        q1 = math.atan2(w[1], w[0]) - math.atan2(-d3, X)
+        Y = w[2]
+        k = (X * X + Y * Y - a2 * a2 - a3 * a3 - d4 * d4) / (2 * a2 * rho)
+        for e in (1, -1):
+            q3 = e * math.acos(k) - gam
+            s3, c3 = math.sin(q3), math.cos(q3)
+            q2 = math.atan2(Y, X) - math.atan2(a3 * s3 + d4 * c3, a2 + a3 * c3 - d4 * s3)
+            R03 = _rot("z", q1) @ _rot("x", math.pi / 2) @ _rot("z", q2 + q3) @ _rot("x", -math.pi / 2)
+            M = R03.T @ R_W6
+            q4, beta, q6 = math.atan2(M[1, 2], M[0, 2]), math.atan2(math.hypot(M[0, 2], M[1, 2]), M[2, 2]), \
+                math.atan2(M[2, 1], -M[2, 0])
+            for flip in (0, 1):
+                out.append([q1, q2, q3, q4 + flip * math.pi, -beta if not flip else beta, q6 + flip * math.pi])
+    q = np.array(out)
+    return np.pi - np.mod(np.pi - q, 2 * np.pi)

@@ -373,6 +373,11 @@ def modes_report_lines(rep: Mapping | None) -> list:
             ["failed", str(rep["failed"])], ["path jumps", str(rep["path_jumps"])],
             ["certified (α-test)", f"{sum(bool(c) for c in cert)} of {n}"],
             ["complete", "yes" if rep["complete"] else "no"]]
+    st = rep.get("start_set")
+    if st:
+        how = (f"monodromy, {st['loops']} loops, {st['paths']} paths, stable over its last 10" if st["method"] == "monodromy"
+               else f"total degree, two agreeing runs of {st['paths']} paths")
+        rows.append(["start set", f"{st['solutions']} ({st['classes']} classes; {how})"])
     by = f"the pose of {rep['output']}" if rep["distinct"] == "output" and rep.get("output") else "every body's pose"
     return [f"homotopy report (modes distinct by {by}):"] + _indent(table(["", ""], rows)[1:])
 

@@ -44,6 +44,11 @@ def configure_ik(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deg", action="store_true", help="angles (--rpy, revolute --guess, the output) in degrees")
     p.add_argument("--tol", type=float_arg, help="tolerance on |Δp|/L and |Δθ| (default 1e-12)")
     p.add_argument("--max-iter", type=int, default=200, help="most Levenberg–Marquardt iterations (default 200)")
+    p.add_argument("--all", action="store_true",
+                   help="list every solution of the pose (needs --rpy, takes no --guess): the loop closure solved "
+                        "by homotopy (linkwork.loops.ik_closure); those outside the joint limits listed apart")
+    p.add_argument("--method", choices=("homotopy", "multistart"), default="homotopy",
+                   help="with --all: 'homotopy' (complete, the default) or 'multistart' (fast, never complete)")
     p.add_argument("--json", action="store_true", help="print a JSON document instead of a table")
 
 
@@ -83,6 +88,44 @@ def _text(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _all_document(ctx, sol, target, deg: bool) -> dict:
+    conv = (lambda n, v: math.degrees(v) if deg and ctx.kind[n] == "R" else v)
+    rows = (lambda Q: [[float(conv(n, v)) for n, v in zip(ctx.q_names, q)] for q in Q])
+    rep = {k: (v if isinstance(v, (bool, str)) or v is None else int(v)) for k, v in sol.report.items()}
+    return {"command": "ik", "all": True, "linkwork_version": package_version(), "mechanism": ctx.info(),
+            "frame": sol.frame, "units": {"angle": "deg" if deg else "rad"}, "target": target,
+            "coordinate_names": list(ctx.q_names), "solutions": rows(sol.q), "outside_limits": rows(sol.outside_limits),
+            "certified": [bool(c) for c in sol.certified], "position_error": sol.position_error.tolist(),
+            "angle_error": sol.angle_error.tolist(), "length_scale": float(sol.scale), "report": rep}
+
+
+def _all_text(doc: dict) -> str:
+    a, rep = doc["units"]["angle"], doc["report"]
+    head = "  #  " + "".join(f"{n:>14}" for n in doc["coordinate_names"])
+    lines = [f"Every inverse-kinematics solution of {doc['mechanism']['name']}: frame {doc['frame']!r}",
+             f"  target p = ({', '.join(f'{x:.6g}' for x in doc['target']['p'])}), "
+             f"rpy = ({', '.join(f'{x:.6g}' for x in doc['target']['rpy'])}) {a}",
+             f"  {rep.get('method')}: {len(doc['solutions'])} inside the joint limits, "
+             f"{len(doc['outside_limits'])} outside; complete: {'yes' if rep.get('complete') else 'not known'}"
+             + "".join(f", {k} {rep[k]}" for k in ("paths", "finite", "real", "at_infinity", "failed") if k in rep),
+             "", f"  values [{a} or m]", head]
+    lines += [f"  {k + 1:<3}" + "".join(f"{v + 0.0:14.6f}" for v in q) for k, q in enumerate(doc["solutions"])]
+    if doc["outside_limits"]:
+        lines += ["", "  outside the joint limits", head]
+        lines += [f"  {k + 1:<3}" + "".join(f"{v + 0.0:14.6f}" for v in q) for k, q in enumerate(doc["outside_limits"])]
+    return "\n".join(lines) + "\n"
+
+
+def _run_all(ctx, args, tree, frame, p, rpy) -> int:
+    if rpy is None or args.guess:
+        raise InputError("ik --all lists every solution of a full pose: give --rpy, and no --guess")
+    sol = inverse_kinematics(tree, frame, (rpy_to_R(rpy), p), all_solutions=True, method=args.method,
+                             tol=args.tol, raise_on_failure=False)
+    doc = _all_document(ctx, sol, {"p": p.tolist(), "rpy": list(args.rpy)}, args.deg)
+    print_text(json.dumps(doc, indent=2) + "\n" if args.json else _all_text(doc))
+    return 0
+
+
 def run_ik(args: argparse.Namespace) -> int:
     ctx = load(args.file)
     if ctx.closed:
@@ -92,6 +135,8 @@ def run_ik(args: argparse.Namespace) -> int:
     frame = args.frame or tree.names[-1]
     p = np.array(args.xyz, dtype=float)
     rpy = None if args.rpy is None else np.radians(args.rpy) if args.deg else np.array(args.rpy, dtype=float)
+    if args.all:
+        return _run_all(ctx, args, tree, frame, p, rpy)
     target = p if rpy is None else (rpy_to_R(rpy), p)
     sol = inverse_kinematics(tree, frame, target, _guess(ctx, tree, args.guess, args.deg),
                              position_only=rpy is None, tol=args.tol, max_iter=args.max_iter)

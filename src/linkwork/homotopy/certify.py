@@ -14,6 +14,9 @@ polynomial bound of Shub & Smale (*Complexity of Bézout's theorem I*, 1993):
     γ(F, x) ≤ μ(F, x) · D^{3/2} / (2 ‖x‖₁),   ‖x‖₁ = √(1 + ‖x‖²),   D = max d_i,
     μ(F, x) = max(1, ‖F‖ · ‖DF(x)⁻¹ · diag(√d_i ‖x‖₁^{d_i − 1})‖),
 
+applied to F̂ (each equation divided by its Bombieri–Weyl norm: the same zeros, β and Newton iterates,
+a smaller bound — :func:`condition_number`),
+
 with ‖F‖ the Bombieri–Weyl norm, ‖F_i‖² = Σ_α |c_α|² α! (d_i − |α|)! / d_i!.  A larger γ only makes
 the test stricter, so "certified" stays true with the bound.
 
@@ -39,10 +42,21 @@ import numpy as np
 from .system import PolySystem
 from .tracker import batched_solve
 
-__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm"]
+__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "condition_number"]
 
 #: Smale's constant: α < ALPHA_0 makes x an approximate zero
 ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0
+
+
+def bombieri_weyl_rows(F: PolySystem) -> np.ndarray:
+    """‖F_i‖ (m,): the Bombieri–Weyl norm of each equation of group 0 (see :func:`bombieri_weyl_norm`)."""
+    E, C, d = F.exponents, F.coefficients[0], F.degrees
+    fact = np.array([float(np.prod([factorial(int(e)) for e in row])) for row in E])
+    out = np.empty(F.n_eqs)
+    for i in range(F.n_eqs):
+        w = fact * np.array([factorial(int(d[i] - s)) if s <= d[i] else 0 for s in E.sum(1)]) / factorial(int(d[i]))
+        out[i] = sqrt(float(np.sum(np.abs(C[i]) ** 2 * w)))
+    return out
 
 
 def bombieri_weyl_norm(F: PolySystem) -> float:
@@ -52,33 +66,47 @@ def bombieri_weyl_norm(F: PolySystem) -> float:
     >>> round(bombieri_weyl_norm(F) ** 2, 12)                        # 1 + 4·(1!1!0!/2!) + 1·(2!/2!)
     4.0
     """
-    E, C, d = F.exponents, F.coefficients[0], F.degrees
-    fact = np.array([[float(np.prod([factorial(int(e)) for e in row]))] for row in E])[:, 0]
-    total = 0.0
-    for i in range(F.n_eqs):
-        w = fact * np.array([factorial(int(d[i] - s)) if s <= d[i] else 0 for s in E.sum(1)]) / factorial(int(d[i]))
-        total += float(np.sum(np.abs(C[i]) ** 2 * w))
-    return sqrt(total)
+    return sqrt(float(np.sum(bombieri_weyl_rows(F) ** 2)))
+
+
+def condition_number(F: PolySystem, x) -> np.ndarray:
+    """μ(F̂, x) = max(1, ‖F̂‖ ‖DF̂(x)⁻¹ diag(√d_i ‖x‖₁^{d_i−1})‖) (k,) at points x (k, n): Shub & Smale's
+    normalised condition number of F̂, the system with each equation divided by its Bombieri–Weyl norm
+    (F̂_i = F_i / ‖F_i‖, so ‖F̂‖ = √n; the same zeros and the same Newton iterates as F), ∞ where DF is
+    singular.  It does not change when an equation or the unknowns' units are scaled, and 1/μ measures
+    the distance to the nearest system with a singular zero (the condition number theorem), so it is the
+    scale-free test of "singular": a large solution (‖x‖ ≫ 1) is not called singular merely because DF's
+    entries grow like ‖x‖^(d−1).
+
+    >>> F = PolySystem(np.array([[2], [0]]), np.array([[1.0, -4.0]]))        # x² − 4
+    >>> bool(condition_number(F, np.array([[2.0]]))[0] < 10), bool(condition_number(F, np.array([[0.0]]))[0] > 1e12)
+    (True, True)
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=complex))
+    _, J = F.evaluate(x, None)
+    d = F.degrees.astype(float)
+    n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
+    scaling = np.sqrt(d)[None, :] * n1[:, None] ** (d[None, :] - 1.0) * bombieri_weyl_rows(F)[None, :]   # (k, n)
+    if not len(x):
+        return np.zeros(0)
+    sv = np.linalg.svd(J, compute_uv=False)
+    ok = np.isfinite(sv).all(1) & (sv[:, -1] > 1e-15 * np.maximum(sv[:, 0], 1e-300))
+    op = np.linalg.norm(np.linalg.pinv(np.where(ok[:, None, None], J, np.eye(J.shape[1]))) * scaling[:, None, :],
+                        ord=2, axis=(1, 2))
+    return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * op), np.inf)
 
 
 def alpha_test(F: PolySystem, x) -> dict:
     """Smale's α-test at points x (k, n) of the square system ``F`` (group 0): a dict of arrays
-    ``alpha``, ``beta``, ``gamma`` (the upper bound), ``certified`` (α < ALPHA_0) and ``radius``
-    (2β: the zero lies within it)."""
+    ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu`` (:func:`condition_number`), ``certified``
+    (α < ALPHA_0) and ``radius`` (2β: the zero lies within it)."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     f, J = F.evaluate(x, None)
-    d = F.degrees.astype(float)
-    D = float(d.max())
+    D = float(F.degrees.max())
     beta = np.linalg.norm(batched_solve(J, f), axis=1)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    scaling = np.sqrt(d)[None, :] * n1[:, None] ** (d[None, :] - 1.0)         # (k, n)
-    try:
-        Jinv = np.linalg.inv(J)
-    except np.linalg.LinAlgError:
-        Jinv = np.linalg.pinv(J)
-    op = np.linalg.norm(Jinv * scaling[:, None, :], ord=2, axis=(1, 2))
-    mu = np.maximum(1.0, bombieri_weyl_norm(F) * op)
+    mu = condition_number(F, x)
     gamma = mu * D ** 1.5 / (2.0 * n1)
     alpha = beta * gamma
     ok = np.isfinite(alpha) & (alpha < ALPHA_0)
-    return {"alpha": alpha, "beta": beta, "gamma": gamma, "certified": ok, "radius": 2.0 * beta}
+    return {"alpha": alpha, "beta": beta, "gamma": gamma, "mu": mu, "certified": ok, "radius": 2.0 * beta}

@@ -47,6 +47,7 @@ import numpy as np
 
 from ..engines.generated_source import cache_dir
 from ..errors import ConvergenceError, InputError
+from .compiled import AtomHomotopy, track_compiled
 from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_paths
 from .system import PolySystem
 from .tracker import projective_starts, projective_terms, random_patch, track
@@ -61,11 +62,14 @@ START_SET_VERSION = 1
 @dataclass(frozen=True)
 class ParameterFamily:
     """F(x; p) = C(p) · x^E: ``exponents`` E (T, n), ``coefficients`` a function P (N, k) complex →
-    C (N, m, T) complex (holomorphic in P), ``n_params`` k."""
+    C (N, m, T) complex (holomorphic in P), ``n_params`` k; ``atoms`` None or the same C(p) as an
+    :class:`~linkwork.homotopy.compiled.AtomForm` (polynomials in cos p_j, sin p_j of angles and p_j of
+    the others) — then :func:`track_parameters` runs the compiled tracker."""
 
     exponents: np.ndarray
     coefficients: Callable
     n_params: int
+    atoms: object = None
 
     def system(self, P) -> PolySystem:
         """The PolySystem of parameter sets P (B, k) (B coefficient groups)."""
@@ -139,7 +143,8 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
                      merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000) -> list:
     """One :class:`~linkwork.homotopy.HomotopyResult` per parameter set in ``P_user`` (B, k): the start
     set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ, the patch and the
-    squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`."""
+    squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`.  With
+    ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
     if Pu.shape[-1] != family.n_params or Pu.ndim != 2:
         raise InputError(f"track_parameters: parameter sets (B, {family.n_params}) needed, got {np.shape(P_user)}")
@@ -161,10 +166,17 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     B, S = len(Pu), len(start.solutions)
     patch = random_patch(n + 1, seed)
     gamma = np.exp(2j * np.pi * np.random.default_rng(seed + 104729).random())
-    ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)
     X0 = np.tile(projective_starts(start.solutions, patch), (B, 1))
-    X, _, status, _, _ = track(ev, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
-                               max_steps=max_steps)
+    if family.atoms is None:                                        # the NumPy reference loop
+        ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)
+        X, _, status, _, _ = track(ev, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
+                                   max_steps=max_steps)
+    else:                                                           # compiled: C(t) from the atom form
+        Eu, K, ang = family.atoms
+        hom = AtomHomotopy(family.exponents, d, Eu, ang, squared(K)[None], np.zeros(B, np.int64), Pu, pg, w[..., 0],
+                           gamma, patch)
+        X, _, status, _, _ = track_compiled(hom, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
+                                            max_steps=max_steps)
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)

@@ -43,10 +43,15 @@ class HomotopyResult:
 
     ``solutions`` (k, n) complex; ``real`` (k,) whether |Im x| ≤ ``real_tol`` (1 + ‖x‖) (those rows are
     then real, polished by real Newton); ``singular`` (k,) whether DF is numerically singular there
-    (σ_min/σ_max < ``singular_tol``); ``multiplicity`` (k,) how many paths ended there; ``residuals``
+    (σ_min/σ_max < ``singular_tol``: affine, so a very large complex solution, ‖x‖ ~ 10², can be called
+    singular — Shub & Smale's μ, :func:`~linkwork.homotopy.certify.condition_number`, is the scale-free
+    measure, but its bound is too pessimistic to decide this); ``multiplicity`` (k,) how many paths ended there; ``residuals``
     (k,) ‖F(x)‖∞ of the normalised system; ``certified`` (k,) Smale's α-test passed (real nonsingular
-    solutions of a real system, tested at the real point; False otherwise) and ``alpha`` (k,) its α; ``counts`` a dict:
-    paths, finite_paths, at_infinity, failed, extraneous, finite (distinct), real, singular, path_jumps, certified;
+    solutions of a real system tested at the real point, so the zero it certifies is real; the other
+    nonsingular ones at their complex point; singular ones never) and ``alpha`` (k,) its α; ``counts`` a dict:
+    paths, finite_paths, at_infinity, failed, extraneous, finite (distinct), real, singular, path_jumps,
+    certified (real solutions certified), certified_all (all solutions certified), separated (the α-test balls
+    of radius 2β are pairwise disjoint: the certified zeros are distinct);
     ``complete`` whether every path ended cleanly (finite or at infinity) without path jumping."""
 
     solutions: np.ndarray
@@ -138,6 +143,15 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None):
     return x, kind
 
 
+def _separated(x, beta) -> bool:
+    """Whether the α-test balls (radius 2β about each x, where its zero lies) are pairwise disjoint: then
+    the certified zeros are distinct.  Uncertified points (β = ∞) are never separated."""
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    r = 2.0 * beta
+    off = ~np.eye(len(x), dtype=bool)
+    return bool(np.all(np.isfinite(beta)) and np.all(d[off] > (r[:, None] + r[None])[off]))
+
+
 def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, ends=None) -> HomotopyResult:
     """The result of one coefficient set (``Fsq`` squared up, ``Ffull`` all equations) from its paths'
     projective end points X on the patch a · X = 1 and statuses; ``opts`` the tolerances of
@@ -164,17 +178,24 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
     polish = real & ~singular & real_coeffs              # real Newton only makes sense for a real system
     if polish.any():
         sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), None, 3).real
-    alpha = np.full(k, np.inf)
+    alpha, beta = np.full(k, np.inf), np.full(k, np.inf)
     cert = np.zeros(k, bool)
     if polish.any():
         a = alpha_test(Fsq, sols[polish].real)
-        alpha[polish], cert[polish] = a["alpha"], a["certified"]
+        alpha[polish], beta[polish], cert[polish] = a["alpha"], a["beta"], a["certified"]
+    other = ~singular & ~polish                           # complex (or of a complex system): tested where they are
+    if other.any():
+        sols[other] = _newton(Fsq, sols[other], None, 2)
+        a = alpha_test(Fsq, sols[other])
+        alpha[other], beta[other], cert[other] = a["alpha"], a["beta"], a["certified"]
+    apart = _separated(sols, np.where(cert, beta, np.inf)) if k else True
     resid = np.abs(Ffull.evaluate(sols, None, jacobian=False)[0]).max(1) if k else np.zeros(0)
     jumps = int(np.sum(mult[~singular] - 1)) if k else 0
     failed = N - int(ended.sum()) - at_inf
     counts = dict(paths=N, finite_paths=int(fin.sum()), at_infinity=at_inf, failed=failed,
                   extraneous=int(ended.sum() - fin.sum()), finite=k,
-                  real=int(real.sum()), singular=int(singular.sum()), path_jumps=jumps, certified=int(cert.sum()))
+                  real=int(real.sum()), singular=int(singular.sum()), path_jumps=jumps,
+                  certified=int(cert[real].sum()), certified_all=int(cert.sum()), separated=bool(apart))
     return HomotopyResult(sols, real, singular, mult, resid, cert, alpha, counts, failed == 0 and jumps == 0)
 
 

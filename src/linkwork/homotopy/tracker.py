@@ -41,13 +41,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .compiled import ENDGAME, FAILED, INFINITY, REACHED, TRACKING, total_degree_homotopy, track_compiled
 from .system import PolySystem, monomials
 
 __all__ = ["TrackResult", "start_solutions", "track_paths", "track", "homotopy_eval", "batched_solve",
            "projective_terms", "projective_starts", "random_patch",
            "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
-
-TRACKING, REACHED, INFINITY, ENDGAME, FAILED = 0, 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -181,24 +180,21 @@ def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int 
                 infinity_tol: float = 1e-6, max_steps: int = 20000) -> TrackResult:
     """Track the paths of H from ``starts`` (N, n) (roots of G) at t = 1 to t = 0 (see the module),
     in projective coordinates X on a random affine patch (``seed``).  ``group`` (N,): each path's
-    coefficient set of F (default 0)."""
+    coefficient set of F (default 0).  Runs the compiled kernel (:func:`~linkwork.homotopy.compiled.track_compiled`
+    on :func:`~linkwork.homotopy.compiled.total_degree_homotopy`); :func:`track` on :func:`homotopy_eval` is
+    the NumPy reference of the same loop."""
     starts = np.asarray(starts, dtype=complex)
     N, n = starts.shape
     if n != F.n_vars or F.n_eqs != n:
         raise InputError(f"track_paths needs a square system: {F.n_eqs} equations, {F.n_vars} variables, "
                          f"starts of width {n}")
     patch = random_patch(n + 1, seed)
-    d = F.degrees.astype(float)
     g = complex(gamma)
-
-    def ev(X, t, grp):
-        return homotopy_eval(F, d, g, patch, X, t, grp)
-
     X = projective_starts(starts, patch)
-    group = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
-    out = track(ev, X, group, tol=tol, corrector_iters=corrector_iters, max_correction=max_correction,
-                first_step=first_step, max_step=max_step, min_step=min_step, endgame_t=endgame_t,
-                infinity_tol=infinity_tol, max_steps=max_steps)
+    group = np.zeros(N, np.int64) if group is None or F.n_groups == 1 else np.asarray(group, np.int64)
+    out = track_compiled(total_degree_homotopy(F, g, patch), X, group, tol=tol, corrector_iters=corrector_iters,
+                         max_correction=max_correction, first_step=first_step, max_step=max_step,
+                         min_step=min_step, endgame_t=endgame_t, infinity_tol=infinity_tol, max_steps=max_steps)
     return TrackResult(*out, g, patch)
 
 

@@ -41,8 +41,9 @@ from ..errors import ConvergenceError, InputError
 from ..framemotion import FrameMotion
 from ..kinematics import joint_vector
 from ..model import Model
+from .ik_closure import IKSolutions, all_ik_solutions
 
-__all__ = ["IKSolution", "inverse_kinematics", "length_scale", "rotation_log", "default_guess"]
+__all__ = ["IKSolution", "IKSolutions", "inverse_kinematics", "length_scale", "rotation_log", "default_guess"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -235,9 +236,35 @@ def _nearest_turn(model: Model, q, q0):
     return q
 
 
+def _all_solutions(model, frame, target_pose, guess, position_only, tol, raise_on_failure, method, seed):
+    """``inverse_kinematics(..., all_solutions=True)``: checks, then :func:`all_ik_solutions`."""
+    if position_only:
+        raise InputError("all_solutions needs a full target pose: with position_only the solutions of a "
+                         "6-joint arm are not isolated (a 3-D set)")
+    if guess is not None:
+        raise InputError("all_solutions lists every solution: it takes no guess")
+    R_t, p_t = _target(target_pose, False)
+    if p_t.shape != (3,):
+        raise InputError(f"all_solutions takes one target pose (4, 4) or (R (3, 3), p (3,)), not a batch of "
+                         f"{p_t.shape[:-1]}")
+    tol = 1e-10 if tol is None else float(tol)
+    if not tol > 0:
+        raise InputError(f"tol must be positive, got {tol}")
+    L = length_scale(model, frame)
+    sol = all_ik_solutions(model, frame, R_t, p_t, L, method=method, seed=seed, tol=tol)
+    if raise_on_failure and not len(sol):
+        err = ConvergenceError(
+            f"inverse kinematics of {frame!r}: no solution inside the joint limits ({len(sol.outside_limits)} "
+            f"outside them; {sol.report.get('method')} report {sol.report})")
+        err.result = sol
+        raise err
+    return sol
+
+
 def inverse_kinematics(model: Model, frame: str, target_pose, guess=None, *, position_only: bool = False,
                        tol: float | None = None, max_iter: int = 200, engine: str = "auto",
-                       raise_on_failure: bool = True) -> IKSolution:
+                       raise_on_failure: bool = True, all_solutions: bool = False, method: str = "homotopy",
+                       seed: int = 0) -> IKSolution | IKSolutions:
     """Joint coordinates q with the frame ``frame`` at ``target_pose``, nearest the guess (module docstring).
 
     ``target_pose``: (..., 4, 4) transforms T_WG, or a pair (R_WG (..., 3, 3), p_WG (..., 3)),
@@ -247,11 +274,20 @@ def inverse_kinematics(model: Model, frame: str, target_pose, guess=None, *, pos
     ``model.q_limits``.  ``tol``: on |Δp|∞ / L and |Δθ|∞ (default 1e-12), L = :func:`length_scale`.
     Raises :class:`~linkwork.errors.ConvergenceError` naming the residual and the failed targets
     (the result is its ``.result``) unless ``raise_on_failure=False``.
+
+    ``all_solutions=True``: every solution of one full pose (no guess, no batch, not position_only),
+    as an :class:`~linkwork.loops.ik_closure.IKSolutions` (:func:`~linkwork.loops.ik_closure.all_ik_solutions`:
+    the loop closure of :func:`~linkwork.loops.ik_closure.ik_mechanism` solved by homotopy, ``method``
+    "homotopy" or "multistart", ``seed``; each solution reproduces the pose to ``tol`` (default 1e-10)
+    relative to L through the forward kinematics; those outside the limits in ``.outside_limits``).
+    Raises ConvergenceError when none is inside the limits, unless ``raise_on_failure=False``.
     """
     if not isinstance(model, Model):
         raise InputError(f"inverse_kinematics needs a tree Model (e.g. lw.mechanisms.puma560()), got "
                          f"{type(model).__name__}")
     model.frame(frame)                                        # ModelError naming the frames if unknown
+    if all_solutions:
+        return _all_solutions(model, frame, target_pose, guess, position_only, tol, raise_on_failure, method, seed)
     tol = 1e-12 if tol is None else float(tol)
     if not tol > 0:
         raise InputError(f"tol must be positive, got {tol}")

@@ -51,7 +51,7 @@ from .closure import (ClosurePlan, ClosureRow, Difference, bias_of, closure_plan
 from .kernels import compiled_closure
 
 __all__ = ["LoopModel", "loop_model", "build_loop_model", "spanning_tree", "length_body", "use_compiled",
-           "numba_available", "is_identity_placement", "point_frame_motion", "cut_joint_value", "known_inputs_text"]
+           "numba_available", "is_identity_placement", "point_frame_motion", "cut_joint_value", "known_inputs_text", "output_frame"]
 
 #: how many compiled mechanisms :func:`loop_model` keeps (the latest ones)
 MEMO_SIZE = 32
@@ -491,6 +491,21 @@ class LoopModel:
         for d in self.lengths:
             out[d] = x[..., self.q_names.index(d)]
         return out
+
+
+def output_frame(lm: LoopModel) -> str | None:
+    """The frame whose pose tells modes apart: the mechanism's ``output`` if it names a body or point
+    frame, else a body or point frame called ``platform``, else None (every body's pose).
+
+    >>> from linkwork.mechanisms.parallel import four_bar, three_rps_ss
+    >>> output_frame(four_bar(4.0, 1.0, 3.0, 3.5).compile()), output_frame(three_rps_ss(0.7, 1.0).compile())
+    ('rocker', 'platform')
+    """
+    frames = set(lm.mechanism.bodies) | set(lm.mechanism.point_frames)
+    for name in (lm.mechanism.output, "platform"):
+        if name is not None and name in frames:
+            return name
+    return None
 
 
 def known_inputs_text(mech) -> str:

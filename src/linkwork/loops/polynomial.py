@@ -28,26 +28,31 @@ or Study parameters would avoid that; not done in this version).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Mapping
 
 import numpy as np
 import sympy
 
-from ..errors import InputError, ModelError
+from ..errors import ConvergenceError, InputError, ModelError
 from ..homotopy import PolySystem, monomial_form, solve_polynomials
-from ..homotopy.parameter import ParameterFamily, build_start_set, cached_start_set, structure_key, track_parameters
+from ..homotopy.compiled import atom_form
+from ..homotopy.parameter import (ParameterFamily, build_start_set, cached_start_set, start_set_path, structure_key,
+                                 track_parameters)
 from .errors import NoAssemblyError
-from .loopmodel import LoopModel
+from .loopmodel import LoopModel, output_frame
 from .results import LoopSolution
 
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
            "HomotopyModes", "CHOP", "parameter_family", "generic_parameters", "start_set_key", "start_set",
-           "homotopy_solve_batch", "homotopy_modes_batch", "real_mode_counts", "START_METHODS"]
+           "homotopy_solve_batch", "homotopy_modes_batch", "real_mode_counts", "START_METHODS", "DIRECT_MAX_PATHS",
+           "CLASSES", "complex_q", "class_keys", "loop_parameters", "monodromy_start_set", "resolve_start",
+           "start_set_info"]
 
-#: how homotopy_solve starts: every path of the total-degree homotopy, or the cached generic start set
-START_METHODS = ("total_degree", "parameter")
+#: how homotopy_solve starts: every path of the total-degree homotopy, the cached generic start set, or
+#: "auto" (total degree up to DIRECT_MAX_PATHS paths, else the start set)
+START_METHODS = ("auto", "total_degree", "parameter")
 
 #: term coefficients below CHOP × the row's largest are rounding, set to zero
 CHOP = 1e-12
@@ -183,28 +188,39 @@ def polynomial_system(lm: LoopModel) -> PolynomialSystem:
 
 
 def homotopy_solve(ps: PolynomialSystem, actuated: Mapping, *, seed: int = 0, max_paths: int = 20000,
-                   start: str = "total_degree"):
+                   start: str = "total_degree", classes: str = "output"):
     """(HomotopyResult, q (k, nq)): every isolated solution of the closure for one set of actuated values
     (a mapping name -> value), and the tree coordinates of the real ones (in ``result.real`` order).
 
     ``start="total_degree"`` tracks all Π d_i paths; ``start="parameter"`` only the paths of the cached
-    generic start set (:func:`start_set`), along the parameter homotopy (docs/homotopy.md)."""
+    generic start set (:func:`start_set`, one solution per ``classes``), along the parameter homotopy
+    (docs/homotopy.md); ``"auto"``: total degree up to DIRECT_MAX_PATHS paths, else parameter."""
     values = ps.loop_model.actuated_values(actuated, "actuated")
     if values.ndim != 1:
         raise InputError("homotopy_solve takes one set of actuated values (scalars), not a batch "
                          "(homotopy_solve_batch takes many)")
     if start not in START_METHODS:
         raise InputError(f"homotopy_solve: start must be one of {START_METHODS}, got {start!r}")
+    start = resolve_start(ps, start)
     if start == "parameter":
-        [r], [q] = homotopy_solve_batch(ps, values[None], seed=seed, max_paths=max_paths)
+        [r], [q] = homotopy_solve_batch(ps, values[None], seed=seed, max_paths=max_paths, classes=classes)
         return r, q
     r = solve_polynomials(ps.system_at(values), seed=seed, max_paths=max_paths)
     return r, ps.to_q(r.solutions[r.real], values)
 
 
+def resolve_start(ps: PolynomialSystem, start: str) -> str:
+    """"total_degree" or "parameter" for a ``start`` of START_METHODS ("auto": by the total degree)."""
+    if start != "auto":
+        return start
+    return "total_degree" if _total_degree(ps) <= DIRECT_MAX_PATHS else "parameter"
+
+
 def parameter_family(ps: PolynomialSystem) -> ParameterFamily:
-    """The closure as a family F(x; p) over its actuated values p (complex allowed)."""
-    return ParameterFamily(ps.exponents, ps.coefficients, len(ps.parameters))
+    """The closure as a family F(x; p) over its actuated values p (complex allowed), with its atom form
+    (polynomial coefficients in cos/sin of actuated angles and in lengths: the compiled tracker) when it has one."""
+    return ParameterFamily(ps.exponents, ps.coefficients, len(ps.parameters),
+                           atom_form(ps.coefficient_exprs, ps.parameters, _is_angle(ps)))
 
 
 def _is_angle(ps: PolynomialSystem) -> np.ndarray:
@@ -212,6 +228,7 @@ def _is_angle(ps: PolynomialSystem) -> np.ndarray:
     return np.array([kinds[i] == "R" for i in ps.loop_model.actuated], bool)
 
 
+@lru_cache(maxsize=32)
 def start_set_key(ps: PolynomialSystem) -> str:
     """The structure hash of the start set: the monomials E, which coefficients depend on the actuated
     values, which actuated values are angles, and the coefficients at a fixed probe point (they carry the
@@ -236,27 +253,150 @@ def generic_parameters(ps: PolynomialSystem, seed: int) -> np.ndarray:
     return np.where(_is_angle(ps), ang, ps.loop_model.scale * (1.0 + 0.25 * z))
 
 
-def start_set(ps: PolynomialSystem, *, max_paths: int = 20000):
-    """The mechanism's :class:`~linkwork.homotopy.parameter.StartSet`: loaded from the disk cache (keyed
-    by :func:`start_set_key`) or made by two total-degree solves at :func:`generic_parameters`."""
-    key = start_set_key(ps)
+#: a start set is made by the total-degree homotopy up to this many paths, above it by monodromy
+DIRECT_MAX_PATHS = 2000
+
+#: what one start solution stands for: every configuration, or one pose of the output frame
+CLASSES = ("configuration", "output")
+
+
+def complex_q(ps: PolynomialSystem, x, values) -> np.ndarray:
+    """Tree coordinates (N, nq), complex, of points x (N, n) (complex allowed): q = −i log(c + i s)
+    (c + i s = e^{iq} when c² + s² = 1), q = L d; actuated = values (k,)."""
+    lm = ps.loop_model
+    x = np.atleast_2d(np.asarray(x, dtype=complex))
+    q = np.zeros((len(x), lm.tree.nq), dtype=complex)
+    q[:, list(lm.actuated)] = np.asarray(values, dtype=complex)
+    for col, kind, k in ps.slots:
+        q[:, col] = -1j * np.log(x[:, k] + 1j * x[:, k + 1]) if kind == "R" else lm.scale * x[:, k]
+    return q
+
+
+def class_keys(ps: PolynomialSystem, classes: str):
+    """keys(x, p) → (N, r): what tells solutions apart — ``"output"``: the output frame's pose
+    (:func:`~linkwork.loops.loopmodel.output_frame`: its position over the length scale and rotation, or a
+    point frame's points), computed by the tree kinematics at complex coordinates; ``"configuration"``:
+    x itself.  Holomorphic in x, so a class is carried along a path."""
+    lm = ps.loop_model
+    frame = output_frame(lm) if classes == "output" else None
+    if frame is None:
+        return lambda x, p: np.atleast_2d(np.asarray(x, dtype=complex))
+    pts = lm.mechanism.point_frames.get(frame, (None,))[0]
+
+    def keys(x, p):
+        kin = lm.tree_kinematics(complex_q(ps, x, p), fast=False)
+        if pts is not None:
+            return np.concatenate([kin.frame(n).p_WF for n in pts], -1) / lm.scale
+        f = kin.frame(frame)
+        return np.concatenate([f.p_WF / lm.scale, f.R_WF.reshape(len(f.p_WF), -1)], -1)
+
+    return keys
+
+
+def _total_degree(ps: PolynomialSystem) -> float:
+    d = np.sort(ps.degrees)[::-1][:len(ps.variables)]
+    return float(np.prod(d.astype(float)))
+
+
+def _seed(ps: PolynomialSystem, fam, rng, key_seed: int):
+    """A point (x, p) of the closure's incidence variety from a random complex configuration."""
+    from ..homotopy.monodromy import seed_point
+    lm = ps.loop_model
+    ang = _is_angle(ps)
+    p_scale = np.where(ang, 1.0, lm.scale)
+    for attempt in range(8):
+        q = 0.7 * (rng.standard_normal(lm.tree.nq) + 1j * rng.standard_normal(lm.tree.nq))
+        x = np.concatenate([[np.cos(q[c]), np.sin(q[c])] if kind == "R" else [q[c] * 0.5 + 0.3j]
+                            for c, kind, _ in ps.slots])
+        try:
+            return seed_point(fam, x, generic_parameters(ps, key_seed + 17 * attempt + 1), p_scale=p_scale)
+        except ConvergenceError:
+            continue
+    raise ConvergenceError(f"monodromy: no point of the closure of {lm.mechanism.name!r} found from 8 random starts")
+
+
+def loop_parameters(ps: PolynomialSystem, seed: int) -> np.ndarray:
+    """A random complex parameter point for a monodromy loop, spread wide so that loops wind around
+    many branch points: lengths L z, angles z (z complex standard normal; seeded)."""
+    rng = np.random.default_rng(seed)
+    k = len(ps.parameters)
+    z = rng.standard_normal(k) + 1j * rng.standard_normal(k)
+    return np.where(_is_angle(ps), z, ps.loop_model.scale * z)
+
+
+def monodromy_start_set(ps: PolynomialSystem, classes: str = "output", *, seed: int = 0, stable_loops: int = 10):
+    """The start set of the closure by monodromy (:mod:`linkwork.homotopy.monodromy`): one solution per
+    class (``classes``: "output" — a pose of the output frame — or "configuration") over a random
+    complex parameter point, with loops through :func:`loop_parameters` points."""
+    from ..homotopy.monodromy import start_set_by_monodromy
     fam = parameter_family(ps)
-    return cached_start_set(key, len(ps.variables),
-                            lambda: build_start_set(fam, generic_parameters(ps, int(key[:8], 16)), max_paths=max_paths))
+    rng = np.random.default_rng(seed + 4242)
+    x0, p0 = _seed(ps, fam, rng, seed)
+    keys = class_keys(ps, classes)
+    return start_set_by_monodromy(fam, x0, p0, classify=keys, seed=seed, stable_loops=stable_loops,
+                                  random_parameters=lambda i: loop_parameters(ps, seed * 1_000_003 + i + 11),
+                                  fresh_points=lambda i: _seed(ps, fam, rng, seed + 5000 + 31 * i))
 
 
-def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_paths: int = 20000):
+def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "output", method: str = "auto"):
+    """The mechanism's :class:`~linkwork.homotopy.parameter.StartSet`: loaded from the disk cache (keyed
+    by :func:`start_set_key`, the method and the classes) or made — ``method="total_degree"``: two
+    total-degree solves at :func:`generic_parameters` (every configuration); ``"monodromy"``:
+    :func:`monodromy_start_set` (one solution per class); ``"auto"``: total degree up to
+    DIRECT_MAX_PATHS paths, else monodromy."""
+    if classes not in CLASSES:
+        raise InputError(f"start_set: classes must be one of {CLASSES}, got {classes!r}")
+    if method not in ("auto", "total_degree", "monodromy"):
+        raise InputError(f"start_set: method must be 'auto', 'total_degree' or 'monodromy', got {method!r}")
+    if method == "auto":
+        method = "total_degree" if _total_degree(ps) <= DIRECT_MAX_PATHS else "monodromy"
+    fam = parameter_family(ps)
+    if method == "total_degree":
+        key = start_set_key(ps)
+        build = (lambda: build_start_set(fam, generic_parameters(ps, int(key[:8], 16)), max_paths=max_paths))
+    else:
+        key = structure_key(start_set_key(ps), "monodromy", classes)
+        build = (lambda: monodromy_start_set(ps, classes, seed=int(key[:8], 16) % 100_000))
+    if start_set_path(key) is not None:
+        return cached_start_set(key, len(ps.variables), build)
+    if key not in _START_SETS:                  # no writable disk cache: keep it in memory, not rebuilt per call
+        if len(_START_SETS) >= 32:
+            _START_SETS.pop(next(iter(_START_SETS)))
+        _START_SETS[key] = cached_start_set(key, len(ps.variables), build)
+    return _START_SETS[key]
+
+
+_START_SETS: dict = {}
+
+
+def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_paths: int = 20000,
+                         classes: str = "output"):
     """(results, qs): per set of actuated values — ``values`` an array (K, k) in ``parameters`` order or
     a mapping name -> array (K,) — its HomotopyResult (``counts["paths"]`` = the start set's size) and the
-    tree coordinates (r, nq) of its real solutions; all K × S paths tracked in one batch."""
+    tree coordinates (r, nq) of its real solutions; all K × S paths tracked in one batch.  With a
+    monodromy start set (``classes="output"``) there is one path per output pose, so the results list
+    one solution per pose.  An instance whose paths did not all end cleanly (a failure or a jump) is
+    tracked again with another γ and patch, up to RETRIES times; ``counts["retries"]`` says how often."""
     if isinstance(values, Mapping):
         values = ps.loop_model.actuated_values(values, "actuated")
     V = np.atleast_2d(np.asarray(values, dtype=float))
     if V.ndim != 2 or V.shape[1] != len(ps.parameters) or not np.all(np.isfinite(V)):
         raise InputError(f"homotopy_solve_batch: finite values (K, {len(ps.parameters)}) needed, got {np.shape(values)}")
-    st = start_set(ps, max_paths=max_paths)
-    results = track_parameters(parameter_family(ps), st, V, seed=seed)
+    st = start_set(ps, max_paths=max_paths, classes=classes)
+    fam = parameter_family(ps)
+    results = [replace(r, counts=dict(r.counts, retries=0)) for r in track_parameters(fam, st, V, seed=seed)]
+    for k in range(1, RETRIES + 1):             # a path that failed is re-tracked with a new γ and patch
+        bad = [i for i, r in enumerate(results) if not r.complete]
+        if not bad:
+            break
+        for i, r in zip(bad, track_parameters(fam, st, V[bad], seed=seed + 7919 * k)):
+            if r.counts["failed"] + r.counts["path_jumps"] < results[i].counts["failed"] + results[i].counts["path_jumps"]:
+                results[i] = replace(r, counts=dict(r.counts, retries=k))
     return results, [ps.to_q(r.solutions[r.real], v) for r, v in zip(results, V)]
+
+
+#: how often homotopy_solve_batch re-tracks an instance whose paths did not all end cleanly
+RETRIES = 2
 
 
 class HomotopyModes(list):
@@ -285,9 +425,21 @@ def _distinct_configurations(lm: LoopModel, q: np.ndarray) -> list:
     return keep
 
 
-def _modes(lm: LoopModel, r, q, start: str) -> HomotopyModes:
+def start_set_info(ps: PolynomialSystem, classes: str = "output") -> dict:
+    """What the parameter homotopy started from, for a report: method ("total_degree": two agreeing
+    total-degree solves; "monodromy": loops until 10 in a row and 5 fresh points found nothing new),
+    classes, solutions, and (monodromy) loops and paths, or (total degree) its paths per run."""
+    st = start_set(ps, classes=classes)
+    mono = _total_degree(ps) > DIRECT_MAX_PATHS
+    info = dict(method="monodromy" if mono else "total_degree", classes=classes if mono else "configuration",
+                solutions=int(len(st.solutions)), source=st.source)
+    info.update(dict(loops=int(st.counts[1]), paths=int(st.counts[2])) if mono else dict(paths=int(st.counts[2])))
+    return info
+
+
+def _modes(lm: LoopModel, r, q, start: str, start_info: dict | None = None) -> HomotopyModes:
     """The HomotopyModes (maybe empty) of one result r and its real solutions' coordinates q."""
-    report = dict(r.counts, complete=bool(r.complete), method="homotopy", start=start)
+    report = dict(r.counts, complete=bool(r.complete), method="homotopy", start=start, start_set=start_info)
     keep = _distinct_configurations(lm, q) if len(q) else []
     cert = r.certified[r.real]
     res = np.abs(lm.phi(q[keep])).max(-1) if keep else np.zeros(0)
@@ -305,9 +457,13 @@ def _compiled(mechanism, actuated):
     return lm, cached_polynomial_system(lm)
 
 
-def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0, start: str = "total_degree") -> HomotopyModes:
+def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0, start: str = "auto",
+                   distinct: str = "output") -> HomotopyModes:
     """Every real assembly mode of ``mechanism`` for one set of ``actuated`` values, by homotopy on its
-    polynomial closure (``start``: "total_degree", or "parameter" from the cached generic start set): a
+    polynomial closure (``start``: "total_degree", "parameter" from the cached generic start set, or
+    "auto": total degree up to DIRECT_MAX_PATHS paths, else parameter; ``distinct``: what a start
+    solution of a monodromy-made start set stands for, "output" (a pose of the output frame: U-joint
+    flips and angle doubles are not tracked twice) or "configuration"): a
     :class:`HomotopyModes` list (one LoopSolution per distinct configuration: equal body poses count once),
     its ``report`` saying how every path ended.  The list is complete (with probability one) only when
     ``report["complete"]``.  Raises NoAssemblyError when no real solution exists (the report's counts in
@@ -319,15 +475,18 @@ def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0, start: str = 
     ([-2.0, 4.0], True, [True, True])
     """
     lm, ps = _compiled(mechanism, actuated)
-    r, q = homotopy_solve(ps, actuated, seed=seed, start=start)
-    out = _modes(lm, r, q, start)
+    if distinct not in CLASSES:
+        raise InputError(f"homotopy_modes: distinct must be one of {CLASSES}, got {distinct!r}")
+    start = resolve_start(ps, start)
+    r, q = homotopy_solve(ps, actuated, seed=seed, start=start, classes=distinct)
+    out = _modes(lm, r, q, start, start_set_info(ps, distinct) if start == "parameter" else None)
     if not len(out):
         rep = {k: v for k, v in out.report.items() if k not in ("modes", "mode_certified")}
         raise NoAssemblyError(f"no real assembly mode for actuated values {dict(actuated)}: homotopy counts {rep}")
     return out
 
 
-def homotopy_modes_batch(mechanism, actuated: Mapping, *, seed: int = 0) -> list:
+def homotopy_modes_batch(mechanism, actuated: Mapping, *, seed: int = 0, distinct: str = "output") -> list:
     """:func:`homotopy_modes` for many sets of actuated values at once (a mapping name -> array (K,)), by
     the parameter homotopy from the cached start set, all paths in one batch: a list of K
     :class:`HomotopyModes` (an empty one, with its report, where nothing assembles).
@@ -338,8 +497,9 @@ def homotopy_modes_batch(mechanism, actuated: Mapping, *, seed: int = 0) -> list
     [(2, 2, 2, True), (2, 2, 2, True), (2, 2, 2, True)]
     """
     lm, ps = _compiled(mechanism, actuated)
-    results, qs = homotopy_solve_batch(ps, actuated, seed=seed)
-    return [_modes(lm, r, q, "parameter") for r, q in zip(results, qs)]
+    results, qs = homotopy_solve_batch(ps, actuated, seed=seed, classes=distinct)
+    info = start_set_info(ps, distinct)
+    return [_modes(lm, r, q, "parameter", info) for r, q in zip(results, qs)]
 
 
 def real_mode_counts(mechanism, grid: Mapping, fixed: Mapping | None = None, *, seed: int = 0):

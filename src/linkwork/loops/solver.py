@@ -47,7 +47,7 @@ from ..errors import ConvergenceError, InputError
 from ..engines.driver import run_chunks
 from .errors import NoAssemblyError
 from .kernels import compiled_solve_block, prepare
-from .loopmodel import LoopModel, known_inputs_text, use_compiled
+from .loopmodel import LoopModel, known_inputs_text, output_frame, use_compiled
 from .mechanism import Mechanism, MechanismSpec
 from .results import LoopSolution
 from .scaling import from_unit, to_unit, unit_model
@@ -434,8 +434,9 @@ class ModesReport:
     multistart: ``n_starts``, ``seed``, ``converged`` (starts that closed the loops); homotopy: the path
     counts (``paths`` tracked = finite_paths + extraneous + at_infinity + failed; ``finite`` distinct
     complex solutions, ``real``, ``singular``, ``path_jumps``, ``certified``) and ``mode_certified``
-    (Smale's α-test per listed mode), ``start`` (the homotopy's start system); fields that do not apply
-    are None.
+    (Smale's α-test per listed mode), ``start`` (the homotopy's start system: "total_degree" or
+    "parameter") and ``start_set`` (for "parameter": how the start set was made, a dict of
+    :func:`linkwork.loops.polynomial.start_set_info`); fields that do not apply are None.
 
     >>> r = ModesReport("multistart", False, 2, "output", "rocker", n_starts=40, seed=0, converged=40)
     >>> r.summary()
@@ -462,13 +463,18 @@ class ModesReport:
     certified: int | None = None
     mode_certified: tuple | None = None
     start: str | None = None
+    start_set: dict | None = None
 
     def summary(self) -> str:
         """One line: what was searched and what was found (never "all" for multistart)."""
         if self.method == "multistart":
             return f"multistart: {self.n_starts} starts, {self.modes} distinct modes — may be incomplete"
+        how = ""
+        if self.start_set and self.start_set.get("method") == "monodromy":
+            how = (f" (start set of {self.start_set['solutions']} {self.start_set['classes']} classes by monodromy, "
+                   f"stable over its last 10 loops)")
         return (f"homotopy: {self.paths} paths tracked, {self.finite} complex solutions, {self.real} real, "
-                f"{self.modes} distinct modes — " + ("complete" if self.complete else "may be incomplete"))
+                f"{self.modes} distinct modes — " + ("complete" if self.complete else "may be incomplete") + how)
 
     def as_dict(self) -> dict:
         """The report as plain JSON values (``mode_certified`` a list or None)."""
@@ -482,21 +488,6 @@ class AssemblyModes(list):
     :func:`assembly_modes`), with ``modes_report``: a :class:`ModesReport` (both methods)."""
 
     modes_report: ModesReport
-
-
-def output_frame(lm: LoopModel) -> str | None:
-    """The frame whose pose tells modes apart: the mechanism's ``output`` if it names a body or point
-    frame, else a body or point frame called ``platform``, else None (every body's pose).
-
-    >>> from linkwork.mechanisms.parallel import four_bar, three_rps_ss
-    >>> output_frame(four_bar(4.0, 1.0, 3.0, 3.5).compile()), output_frame(three_rps_ss(0.7, 1.0).compile())
-    ('rocker', 'platform')
-    """
-    frames = set(lm.mechanism.bodies) | set(lm.mechanism.point_frames)
-    for name in (lm.mechanism.output, "platform"):
-        if name is not None and name in frames:
-            return name
-    return None
 
 
 def mode_keys(lm: LoopModel, q: np.ndarray, frame: str | None) -> np.ndarray:
@@ -528,7 +519,7 @@ def _distinct_frame(lm: LoopModel, distinct: str):
 
 def _homotopy(mechanism, lm, actuated, seed, distinct):
     from .polynomial import homotopy_modes
-    found = homotopy_modes(mechanism, actuated, seed=seed)
+    found = homotopy_modes(mechanism, actuated, seed=seed, distinct=distinct)
     frame = _distinct_frame(lm, distinct)
     q = np.stack([s.q_tree for s in found])
     order = np.lexsort(np.round(canonical(lm, q), 6).T[::-1])              # the multistart's order
@@ -540,7 +531,8 @@ def _homotopy(mechanism, lm, actuated, seed, distinct):
     counts = {k: int(found.report[k]) for k in ("paths", "finite_paths", "finite", "real", "at_infinity",
                                                 "singular", "failed", "extraneous", "path_jumps", "certified")}
     out.modes_report = ModesReport("homotopy", bool(found.report["complete"]), len(keep), distinct, frame,
-                                   seed=seed, mode_certified=cert, start=found.report.get("start"), **counts)
+                                   seed=seed, mode_certified=cert, start=found.report.get("start"),
+                                   start_set=found.report.get("start_set"), **counts)
     return out
 
 

@@ -1,0 +1,548 @@
+"""The compiled (Numba) path tracker: one kernel for every homotopy of the package.
+
+A homotopy here has one form.  The coefficients of the target are polynomials in parameter *atoms*
+u(p) — per parameter p_j two atoms (cos p_j, sin p_j) if it is an angle, else the atom p_j — so that
+
+    C(p) = Σ_u K[u] · Π_a u_a(p)^Eu[u, a]                       (K (Tu, m, T), Eu (Tu, n_atoms)),
+
+and along a path (t from 1 to 0, groups g of paths, k(g) the coefficient set of group g)
+
+    C(t) = ( Σ_u K[k(g), u] · mon_u(u(P(s(t)))) ) / w[g][:, None],   P(s) = (1 − s) Pu[g] + s Pg,
+    s(t) = γ t / (1 + (γ − 1) t),     H(X, t) = [F^h(X; C(t)); a · X − 1],
+
+F^h the homogenisation (projective degrees d fixed) of F(x; C) = C · x^E, on the affine patch a · X = 1.
+H_t is analytic by the chain rule: dP/dt = (Pg − Pu[g]) ds/dt, du/dP (−sin, cos or 1), dmon/du.
+
+- The **parameter homotopy** (:func:`~linkwork.homotopy.track_parameters`): the family's atoms, K the
+  square-up map applied to the family's K (it is linear in the coefficient rows), w the row weights.
+- The **total-degree homotopy** (:func:`~linkwork.homotopy.track_paths`), H = (1 − t) F + t γ G: two
+  non-angle parameters P = (1 − t, γ t) (Pu = (1, 0), Pg = (0, γ), segment γ = 1 so s = t), Eu the
+  identity, K[0] = C_F (on E extended by G's monomials x_i^{d_i} and 1), K[1] = C_G; k(g) = g.
+
+:func:`track_compiled` runs the predictor–corrector of :func:`~linkwork.homotopy.tracker.track` (the
+NumPy reference, kept as the oracle of the tests) with exactly its rules, one path per ``numba.prange``
+iteration: RK4 on dX/dt = −H_X⁻¹ H_t; ``corrector_iters`` Newton corrections, accepted when they
+converge (‖ΔX‖ ≤ tol ‖X‖), contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is ≤ max_correction ‖X‖;
+the step doubles after 3 accepted steps (≤ max_step) and halves on a rejection; the same statuses.
+Linear systems by Gaussian elimination with partial pivoting (an exactly zero pivot gives NaN, so the
+step is rejected, where NumPy's reference would take a least-squares step).  complex128 throughout.
+Compiled on first use, with Numba's on-disk cache like the project's other kernels (the first compile
+takes about 30 s on a loaded 2-core machine; a later process loads it in about a second).
+
+>>> import numpy as np
+>>> from linkwork.homotopy.system import PolySystem
+>>> F = PolySystem(np.array([[2], [0]]), np.array([[1.0, -4.0]]))           # x² − 4
+>>> patch = np.array([0.6, 0.8j])
+>>> hom = total_degree_homotopy(F, np.exp(0.7j), patch)
+>>> X0 = np.array([[1, 1], [1, -1]], complex) / (np.array([[1, 1], [1, -1]]) @ patch)[:, None]
+>>> X, t, status, steps, rejected = track_compiled(hom, X0, np.zeros(2, np.int64))
+>>> sorted(np.round((X[:, 1] / X[:, 0]).real, 8).tolist()), status.tolist()
+([-2.0, 2.0], [1, 1])
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+import sympy
+
+from ..engines.driver import require_numba
+from ..errors import InputError
+
+__all__ = ["AtomForm", "atom_form", "atoms_of", "atom_coefficients", "AtomHomotopy", "total_degree_homotopy",
+           "track_compiled", "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
+
+TRACKING, REACHED, INFINITY, ENDGAME, FAILED = 0, 1, 2, 3, 4
+
+
+# ----------------------------------------------------------------------------- coefficients in atoms
+class AtomForm(NamedTuple):
+    """C(p) = Σ_u ``coefficients``[u] · Π_a u_a(p)^``exponents``[u, a]: exponents Eu (Tu, n_atoms),
+    coefficients K (Tu, m, T) complex, ``is_angle`` (k,) — atoms (cos p_j, sin p_j) if p_j is an angle,
+    else p_j, in parameter order."""
+
+    exponents: np.ndarray
+    coefficients: np.ndarray
+    is_angle: np.ndarray
+
+
+def atoms_of(P, is_angle) -> np.ndarray:
+    """The atoms u(P) (N, n_atoms) of parameter sets P (N, k): cos p_j, sin p_j for an angle, else p_j."""
+    P = np.atleast_2d(np.asarray(P, dtype=complex))
+    cols = []
+    for j, a in enumerate(np.asarray(is_angle, bool)):
+        cols += [np.cos(P[:, j]), np.sin(P[:, j])] if a else [P[:, j]]
+    return np.stack(cols, -1) if cols else np.ones((len(P), 0), complex)
+
+
+def atom_coefficients(form: AtomForm, P) -> np.ndarray:
+    """C (N, m, T) = Σ_u K[u] · mon_u(u(P)) at parameter sets P (N, k) (NumPy).
+
+    >>> a = sympy.Symbol("a", real=True)
+    >>> form = atom_form(np.array([[2 * sympy.cos(a) * sympy.sin(a), sympy.cos(2 * a)]], dtype=object), [a], [True])
+    >>> C = atom_coefficients(form, [[0.3]])
+    >>> bool(np.allclose(C[0, 0], [np.sin(0.6), np.cos(0.6)]))
+    True
+    """
+    A = atoms_of(P, form.is_angle)
+    mon = np.prod(A[:, None, :] ** form.exponents[None], -1)                     # (N, Tu)
+    return np.einsum("nu,umt->nmt", mon, form.coefficients)
+
+
+def atom_form(coefficient_exprs, parameters, is_angle):
+    """The :class:`AtomForm` of coefficients given as SymPy expressions (m, T) in the ``parameters``
+    (symbols; ``is_angle`` (k,) bool), or None when an entry is not a polynomial in the atoms (then the
+    callers keep the NumPy path).  Memoised on the expressions.
+
+    >>> a, l = sympy.symbols("a l", real=True)
+    >>> f = atom_form(np.array([[l**2, 3 * sympy.cos(a) * l, 1]], dtype=object), [a, l], [True, False])
+    >>> f.exponents.tolist(), f.coefficients[:, 0].real.tolist()            # atoms (cos a, sin a, l)
+    ([[0, 0, 0], [0, 0, 2], [1, 0, 1]], [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+    """
+    C = np.asarray(coefficient_exprs, dtype=object)
+    if C.ndim != 2:
+        raise InputError(f"atom_form: coefficient expressions (m, T) needed, got shape {C.shape}")
+    pars = tuple(parameters)
+    ang = tuple(bool(v) for v in np.asarray(is_angle, bool).reshape(-1))
+    if len(ang) != len(pars):
+        raise InputError(f"atom_form: {len(pars)} parameters but {len(ang)} angle flags")
+    entries = tuple(sympy.sympify(c, strict=True) for c in C.ravel())
+    return _atom_form(entries, C.shape, pars, ang)
+
+
+@lru_cache(maxsize=64)
+def _atom_form(entries, shape, pars, ang):
+    gens, repl = [], {}
+    for p, a in zip(pars, ang):
+        if a:
+            c, s = sympy.Dummy(f"c_{p}"), sympy.Dummy(f"s_{p}")
+            repl[sympy.cos(p)], repl[sympy.sin(p)] = c, s
+            gens += [c, s]
+        else:
+            gens.append(p)
+    angles = {p for p, a in zip(pars, ang) if a}
+    terms = {}
+    for flat, e in enumerate(entries):
+        e = e.xreplace(repl)
+        if e.free_symbols & angles:                      # cos(2 a), cos(a + c): expand, try again
+            e = sympy.expand_trig(entries[flat]).xreplace(repl)
+        if e.free_symbols & angles:
+            return None
+        if e == 0:
+            continue
+        try:
+            poly = sympy.Poly(sympy.expand(e), *gens) if gens else None
+        except sympy.PolynomialError:
+            return None
+        pairs = poly.terms() if poly is not None else [((), e)]
+        for mono, coef in pairs:
+            if not coef.is_number:
+                return None
+            terms.setdefault(tuple(mono), {})[flat] = complex(coef)
+    monos = sorted(terms) or [tuple(0 for _ in gens)]
+    K = np.zeros((len(monos),) + tuple(shape), complex)
+    for u, mono in enumerate(monos):
+        for flat, v in terms.get(mono, {}).items():
+            K[(u,) + np.unravel_index(flat, shape)] = v
+    Eu = np.array(monos, np.int64).reshape(len(monos), len(gens))
+    return AtomForm(Eu, K, np.array(ang, bool))
+
+
+# ----------------------------------------------------------------------------- the homotopy data
+@dataclass(frozen=True, eq=False)
+class AtomHomotopy:
+    """The homotopy of the module: ``exponents`` E (T, n), projective ``degrees`` d (n,), atom
+    ``atom_exponents`` Eu (Tu, n_atoms), ``is_angle`` (k,), ``K`` (nK, Tu, n, T), ``kidx`` (B,) each
+    group's coefficient set, ``Pu`` (B, k), ``Pg`` (k,), row weights ``w`` (B, n), segment ``gamma``,
+    ``patch`` a (n + 1,).  ``arrays`` (set on construction) is the kernel's tuple of contiguous arrays."""
+
+    exponents: np.ndarray
+    degrees: np.ndarray
+    atom_exponents: np.ndarray
+    is_angle: np.ndarray
+    K: np.ndarray
+    kidx: np.ndarray
+    Pu: np.ndarray
+    Pg: np.ndarray
+    w: np.ndarray
+    gamma: complex
+    patch: np.ndarray
+
+    def __post_init__(self):
+        E = np.ascontiguousarray(self.exponents, np.int64)
+        K = np.asarray(self.K, complex)
+        n = E.shape[1]
+        Pu = np.atleast_2d(np.asarray(self.Pu, complex))
+        if K.ndim != 4 or K.shape[2] != n or K.shape[3] != E.shape[0] or len(self.degrees) != n:
+            raise InputError(f"AtomHomotopy: K (nK, Tu, {n}, {E.shape[0]}) and {n} degrees needed, "
+                             f"got {K.shape} and {len(self.degrees)}")
+        if np.shape(self.w) != (len(Pu), n) or np.shape(self.patch) != (n + 1,) or len(self.kidx) != len(Pu):
+            raise InputError("AtomHomotopy: w (B, n), kidx (B,) and patch (n + 1,) needed")
+        object.__setattr__(self, "arrays", _kernel_arrays(E, np.asarray(self.degrees, np.int64),
+                                                          np.asarray(self.atom_exponents, np.int64),
+                                                          np.asarray(self.is_angle, bool), K,
+                                                          np.asarray(self.kidx, np.int64), Pu,
+                                                          np.asarray(self.Pg, complex), np.asarray(self.w, complex),
+                                                          complex(self.gamma), np.asarray(self.patch, complex)))
+
+    def evaluate(self, X, t, group):
+        """(H (N, n+1), H_X (N, n+1, n+1), H_t (N, n+1)) at projective points X (N, n + 1), times t (N,),
+        groups (N,) — the compiled evaluation the tracker uses."""
+        X = np.ascontiguousarray(X, complex)
+        N, n1 = X.shape
+        H, HX, Ht = np.zeros((N, n1), complex), np.zeros((N, n1, n1), complex), np.zeros((N, n1), complex)
+        _kernels()[1](X, np.ascontiguousarray(np.broadcast_to(t, (N,)), float),
+                      np.ascontiguousarray(group, np.int64), self.arrays, H, HX, Ht)
+        return H, HX, Ht
+
+
+def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
+    """The kernel's tuple of arrays: the structural entries (row, term, X₀ power) of C, K as sparse
+    (u, entry, value) triples per coefficient set, atoms, parameters, 1/w, γ, patch, and the monomials
+    x^E[t] as (variable, exponent) lists (CSR: mptr, mvar, mexp)."""
+    nK, Tu, n, T = K.shape
+    used = np.any(K != 0, axis=(0, 1))                                            # (n, T)
+    ei, et = np.nonzero(used)
+    ep = np.maximum(d[ei] - E.sum(1)[et], 0)
+    entry = -np.ones((n, T), np.int64)
+    entry[ei, et] = np.arange(len(ei))
+    kptr, ku, ke, kv = [0], [], [], []
+    for k in range(nK):
+        u, i, tt = np.nonzero(K[k])
+        ku.append(u)
+        ke.append(entry[i, tt])
+        kv.append(K[k][u, i, tt])
+        kptr.append(kptr[-1] + len(u))
+    a_of = np.concatenate([[0], np.cumsum(np.where(ang, 2, 1))])[:-1] if len(ang) else np.zeros(0, np.int64)
+    mt, mv = np.nonzero(E)                                                        # sparse monomials
+    mptr = np.concatenate([[0], np.cumsum(np.bincount(mt, minlength=len(E)))])
+    c = np.ascontiguousarray
+    i64 = np.int64
+    return (c(E, i64), c(ep, i64), c(ei, i64), c(et, i64), c(kptr, i64), c(np.concatenate(ku), i64),
+            c(np.concatenate(ke), i64), c(np.concatenate(kv), complex), c(Eu.reshape(Tu, -1), i64),
+            c(a_of, i64), c(ang, i64), c(Pu, complex), c(Pg, complex), c(kidx, i64), c(1.0 / w, complex),
+            c(np.array([gamma]), complex), c(patch, complex), c(mptr, i64), c(mv, i64), c(E[mt, mv], i64))
+
+
+def total_degree_homotopy(F, gamma: complex, patch) -> AtomHomotopy:
+    """H = (1 − t) F + t γ G (G_i = x_i^{d_i} − 1) as an :class:`AtomHomotopy`: parameters
+    P(t) = (1 − t, γ t), K[g] = (C_F[g], C_G) on E extended by G's monomials (see the module)."""
+    E = np.asarray(F.exponents, np.int64)
+    d = np.asarray(F.degrees, np.int64)
+    B, n, T0 = F.coefficients.shape
+    index = {tuple(e): k for k, e in enumerate(E.tolist())}
+    extra = [tuple(int(d[i]) if j == i else 0 for j in range(n)) for i in range(n)] + [tuple([0] * n)]
+    for e in extra:
+        if e not in index:
+            index[e] = len(index)
+    Ex = np.array(sorted(index, key=index.get), np.int64).reshape(len(index), n)
+    K = np.zeros((B, 2, n, len(Ex)), complex)
+    K[:, 0, :, :T0] = F.coefficients
+    for i in range(n):
+        K[:, 1, i, index[extra[i]]] += 1.0
+        K[:, 1, i, index[extra[-1]]] -= 1.0
+    Pu = np.tile(np.array([1.0, 0.0], complex), (B, 1))
+    return AtomHomotopy(Ex, d, np.eye(2, dtype=np.int64), np.zeros(2, bool), K, np.arange(B), Pu,
+                        np.array([0.0, complex(gamma)]), np.ones((B, n)), 1.0, np.asarray(patch, complex))
+
+
+# ----------------------------------------------------------------------------- the driver
+def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-10, corrector_iters: int = 3,
+                   max_correction: float = 0.1, first_step: float = 0.02, max_step: float = 0.1,
+                   min_step: float = 1e-14, endgame_t: float = 1e-3, infinity_tol: float = 1e-6,
+                   max_steps: int = 20000):
+    """Track the paths of ``hom`` from projective start points X (N, n + 1) at t = 1 to t = 0, path i
+    in group ``group[i]``: (X, t, status, steps, rejected) as :func:`~linkwork.homotopy.tracker.track`
+    returns them (the same rules and defaults), computed by the compiled kernel in parallel over paths."""
+    X = np.array(X, dtype=complex, order="C")
+    N = len(X)
+    group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
+    B = len(hom.arrays[11])
+    if X.ndim != 2 or X.shape[1] != hom.exponents.shape[1] + 1:
+        raise InputError(f"track_compiled: start points (N, {hom.exponents.shape[1] + 1}) needed, got {X.shape}")
+    if N and (group.min() < 0 or group.max() >= B):
+        raise InputError(f"track_compiled: groups must lie in [0, {B}), got [{group.min()}, {group.max()}]")
+    fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol], float)
+    iopt = np.array([corrector_iters, max_steps], np.int64)
+    t, status, steps, rejected = np.ones(N), *(np.zeros(N, np.int64) for _ in range(3))
+    if N:
+        _kernels()[0](X, group, hom.arrays, fopt, iopt, t, status, steps, rejected)
+    return X, t, status, steps, rejected
+
+
+# ----------------------------------------------------------------------------- kernel bodies (Python)
+def _solve_py(A, b, x):
+    """x = A⁻¹ b by Gaussian elimination with partial pivoting (A, b overwritten); NaN if a pivot is 0."""
+    n = A.shape[0]
+    for k in range(n):
+        p, big = k, abs(A[k, k].real) + abs(A[k, k].imag)
+        for i in range(k + 1, n):
+            v = abs(A[i, k].real) + abs(A[i, k].imag)
+            if v > big:
+                p, big = i, v
+        if big == 0.0:
+            for i in range(n):
+                x[i] = np.nan
+            return
+        if p != k:
+            for j in range(k, n):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            b[k], b[p] = b[p], b[k]
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            f = A[i, k] * inv
+            if f != 0:
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+                b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * x[j]
+        x[i] = s / A[i, i]
+
+
+def _coefficients_py(t, g, hd, want_t, ws):
+    """C(t) and dC/dt of group g on the structural entries, into ws[0], ws[1] — kept when the last call
+    was at the same (t, g) (RK4's two midpoint stages, the corrections at the step's end: C(t) 3 times a
+    step instead of 7; ws[11] holds that last (t, g, with dC/dt))."""
+    E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp = hd
+    c, ct, A, dA, apw, um, dum, memo = ws[0], ws[1], ws[2], ws[3], ws[4], ws[9], ws[10], ws[11]
+    if memo[0] == t and memo[1] == g and (memo[2] > 0.5 or not want_t):
+        return
+    memo[0], memo[1], memo[2] = t, g, 1.0 if want_t else 0.0
+    den = 1.0 + (gam[0] - 1.0) * t
+    s = gam[0] * t / den
+    ds = gam[0] / (den * den)
+    for j in range(len(a_of)):                          # atoms u(P(s(t))) and du/dt
+        P = (1.0 - s) * Pu[g, j] + s * Pg[j]
+        dP = (Pg[j] - Pu[g, j]) * ds
+        a = a_of[j]
+        if ang[j]:
+            cp, sp = np.cos(P), np.sin(P)
+            A[a], A[a + 1] = cp, sp
+            dA[a], dA[a + 1] = -sp * dP, cp * dP
+        else:
+            A[a], dA[a] = P, dP
+    na = Eu.shape[1]
+    for a in range(na):
+        apw[a, 0] = 1.0
+        for e in range(1, apw.shape[1]):
+            apw[a, e] = apw[a, e - 1] * A[a]
+    for u in range(Eu.shape[0]):                        # atom monomials and their t-derivatives
+        mon = 1.0 + 0.0j
+        for a in range(na):
+            mon *= apw[a, Eu[u, a]]
+        um[u] = mon
+        if want_t:
+            dmon = 0.0j
+            for a in range(na):
+                if Eu[u, a] > 0:
+                    r = Eu[u, a] * apw[a, Eu[u, a] - 1] * dA[a]
+                    for b in range(na):
+                        if b != a:
+                            r *= apw[b, Eu[u, b]]
+                    dmon += r
+            dum[u] = dmon
+    for e in range(len(ei)):
+        c[e] = 0.0
+        ct[e] = 0.0
+    k = kidx[g]
+    for q in range(kptr[k], kptr[k + 1]):
+        c[ke[q]] += kv[q] * um[ku[q]]
+        if want_t:
+            ct[ke[q]] += kv[q] * dum[ku[q]]
+    for e in range(len(ei)):
+        c[e] *= winv[g, ei[e]]
+        ct[e] *= winv[g, ei[e]]
+
+
+def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
+    """(H, H_X, H_t) of the homotopy at one projective point X, time t, group g (into H, HX, Ht); the
+    monomials x^E[t] sparse (only their variables: mptr, mvar, mexp)."""
+    E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp = hd
+    _coefficients(t, g, hd, want_t, ws)
+    c, ct, pw, p0, mx, gx = ws[0], ws[1], ws[5], ws[6], ws[7], ws[8]
+    T, n = E.shape
+    for j in range(n):
+        pw[j, 0] = 1.0
+        for e in range(1, pw.shape[1]):
+            pw[j, e] = pw[j, e - 1] * X[j + 1]
+    p0[0] = 1.0
+    for e in range(1, len(p0)):
+        p0[e] = p0[e - 1] * X[0]
+    for tt in range(T):
+        mon = 1.0 + 0.0j
+        for q in range(mptr[tt], mptr[tt + 1]):
+            mon *= pw[mvar[q], mexp[q]]
+        mx[tt] = mon
+        for q in range(mptr[tt], mptr[tt + 1]):
+            r = mexp[q] * pw[mvar[q], mexp[q] - 1]
+            for q2 in range(mptr[tt], mptr[tt + 1]):
+                if q2 != q:
+                    r *= pw[mvar[q2], mexp[q2]]
+            gx[q] = r
+    for i in range(n + 1):
+        H[i] = 0.0
+        Ht[i] = 0.0
+        for j in range(n + 1):
+            HX[i, j] = 0.0
+    for e in range(len(ei)):
+        i, tt, p = ei[e], et[e], ep[e]
+        cp = c[e] * p0[p]
+        H[i] += cp * mx[tt]
+        if p > 0:
+            HX[i, 0] += c[e] * p * p0[p - 1] * mx[tt]
+        for q in range(mptr[tt], mptr[tt + 1]):
+            HX[i, mvar[q] + 1] += cp * gx[q]
+        if want_t:
+            Ht[i] += ct[e] * p0[p] * mx[tt]
+    s = -1.0 + 0.0j
+    for j in range(n + 1):
+        s += patch[j] * X[j]
+        HX[n, j] = patch[j]
+    H[n] = s
+
+
+def _workspace_py(hd, n1):
+    """The per-path scratch arrays of _coefficients / _evaluate."""
+    E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp = hd
+    ne, Tu, na = len(ei), Eu.shape[0], Eu.shape[1]
+    me = max(1, np.max(E)) if E.size else 1
+    mu = max(1, np.max(Eu)) if Eu.size else 1
+    md = max(1, np.max(ep)) if ep.size else 1
+    T, n = E.shape
+    z = np.zeros
+    return (z(ne, np.complex128), z(ne, np.complex128), z(na, np.complex128), z(na, np.complex128),
+            z((na, mu + 1), np.complex128), z((n, me + 1), np.complex128), z(md + 1, np.complex128),
+            z(T, np.complex128), z(len(mvar), np.complex128), z(Tu, np.complex128), z(Tu, np.complex128),
+            np.full(3, np.nan))
+
+
+def _velocity_py(X, t, g, hd, ws, H, HX, Ht, v):
+    """v = −H_X⁻¹ H_t at (X, t)."""
+    _evaluate(X, t, g, hd, True, ws, H, HX, Ht)
+    for i in range(len(Ht)):
+        Ht[i] = -Ht[i]
+    _solve(HX, Ht, v)
+
+
+def _predict_py(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp):
+    """RK4: Xp = X + dt/6 (k1 + 2 k2 + 2 k3 + k4) (K (4, n1) the stages, Xt scratch; one call site of
+    the velocity, so the kernel holds one copy of the evaluation)."""
+    n1 = len(X)
+    for s in range(4):
+        f = 0.0 if s == 0 else (1.0 if s == 3 else 0.5)
+        for i in range(n1):
+            Xt[i] = X[i] if s == 0 else X[i] + f * dt * K[s - 1, i]
+        _velocity(Xt, t if s == 0 else t + f * dt, g, hd, ws, H, HX, Ht, K[s])
+    for i in range(n1):
+        Xp[i] = X[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
+
+
+def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction):
+    """Newton on H(·, t) in place; True when converged, contracting and the first step small."""
+    ok, done, prev = True, False, 0.0
+    n1 = len(X)
+    for k in range(iters):
+        _evaluate(X, t, g, hd, False, ws, H, HX, Ht)
+        _solve(HX, H, dX)
+        nd, sc = 0.0, 0.0
+        for i in range(n1):
+            X[i] -= dX[i]
+            nd += dX[i].real ** 2 + dX[i].imag ** 2
+            sc += X[i].real ** 2 + X[i].imag ** 2
+        nd, sc = np.sqrt(nd), np.sqrt(sc)
+        ok = ok and np.isfinite(nd)
+        if k == 0:
+            ok = ok and nd <= max_correction * sc
+        else:
+            ok = ok and (done or nd <= 0.5 * prev)
+        done = done or nd <= tol * sc
+        prev = nd
+    return ok and done
+
+
+def _track_path_py(X, g, hd, fopt, iopt):
+    """One path from t = 1 (X in place): (t, status, steps, rejected) — the rules of ``tracker.track``."""
+    tol, max_correction, first_step, max_step = fopt[0], fopt[1], fopt[2], fopt[3]
+    min_step, endgame_t, infinity_tol = fopt[4], fopt[5], fopt[6]
+    iters, max_steps = iopt[0], iopt[1]
+    n1 = len(X)
+    ws = _workspace(hd, n1)
+    H, HX, Ht = np.zeros(n1, np.complex128), np.zeros((n1, n1), np.complex128), np.zeros(n1, np.complex128)
+    K, Xt, Xp, dX = (np.zeros((4, n1), np.complex128), np.zeros(n1, np.complex128), np.zeros(n1, np.complex128),
+                     np.zeros(n1, np.complex128))
+    t, h = 1.0, first_step
+    status, steps, rejected, run = TRACKING, 0, 0, 0
+    for _ in range(max_steps):
+        dt = -min(h, t)
+        _predict(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp)
+        if _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction):
+            X[:] = Xp
+            t = t + dt
+            if abs(t) < 1e-15:
+                t = 0.0
+            steps += 1
+            run += 1
+            if run >= 3:
+                h, run = min(2.0 * h, max_step), 0
+            if t <= 0.0:
+                status = REACHED
+            if t < endgame_t:
+                nx = 0.0
+                for i in range(n1):
+                    nx += X[i].real ** 2 + X[i].imag ** 2
+                if abs(X[0]) < infinity_tol * np.sqrt(nx):
+                    status = INFINITY
+        else:
+            h, run, rejected = 0.5 * h, 0, rejected + 1
+            if h < min_step:
+                status = ENDGAME if t < endgame_t else FAILED
+        if status != TRACKING:
+            break
+    if status == TRACKING:
+        status = FAILED
+    return t, status, steps, rejected
+
+
+def _track_kernel_py(X, group, hd, fopt, iopt, t, status, steps, rejected):
+    """Every path (rows of X, in place), in parallel."""
+    for p in _prange(len(X)):
+        t[p], status[p], steps[p], rejected[p] = _track_path(X[p], group[p], hd, fopt, iopt)
+
+
+def _eval_kernel_py(X, t, group, hd, H, HX, Ht):
+    """(H, H_X, H_t) at every row of X (for tests and checks)."""
+    ws = _workspace(hd, X.shape[1])
+    for p in range(len(X)):
+        _evaluate(X[p], t[p], group[p], hd, True, ws, H[p], HX[p], Ht[p])
+
+
+_prange = range
+_solve = _coefficients = _evaluate = _workspace = _velocity = _predict = _correct = _track_path = None
+_KERNELS: tuple | None = None
+_LOCK = threading.Lock()
+
+
+def _kernels():
+    """(track kernel, evaluation kernel), compiled on first use (or loaded from Numba's on-disk cache)."""
+    global _KERNELS, _prange, _solve, _coefficients, _evaluate, _workspace, _velocity, _predict, _correct
+    global _track_path
+    if _KERNELS is None:
+        with _LOCK:
+            if _KERNELS is None:
+                numba = require_numba("linkwork.homotopy's compiled path tracker")
+                opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+                inline = numba.njit(inline="always", **opts)
+                _prange = numba.prange
+                _solve, _coefficients, _evaluate = inline(_solve_py), inline(_coefficients_py), inline(_evaluate_py)
+                _workspace, _velocity, _predict = inline(_workspace_py), inline(_velocity_py), inline(_predict_py)
+                _correct = inline(_correct_py)
+                _track_path = numba.njit(**opts)(_track_path_py)
+                _KERNELS = (numba.njit(parallel=True, **opts)(_track_kernel_py), numba.njit(**opts)(_eval_kernel_py))
+    return _KERNELS
