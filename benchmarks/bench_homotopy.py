@@ -17,7 +17,8 @@ merging, SVD, α-test), the CPU time of the compiled tracking (``time.process_ti
 (``NUMBA_NUM_THREADS=1``) the cost per core, unaffected by other processes' load), and the threads used.
 
 Run: ``python -m benchmarks.bench_homotopy`` (``--quick``: fewer instances; ``--tracker``: only the
-compiled-vs-NumPy table).  Timings with ``time.perf_counter``, one run each (the machine's load shows in them).
+compiled-vs-NumPy table; ``--stewart``: add the 6-6 Stewart–Gough SS form, 40 paths of 9 unknowns, at the
+first K — its monodromy start set is built once if not in the cache).  Timings with ``time.perf_counter``, one run each (the machine's load shows in them).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import linkwork.homotopy.parameter as parameter_module
 from linkwork.homotopy import ParameterFamily, track_parameters
 from linkwork.loops.polynomial import (homotopy_solve, homotopy_solve_batch, parameter_family, polynomial_system,
                                        start_set)
-from linkwork.mechanisms.parallel import four_bar, planar_3rpr, three_rps_ss
+from linkwork.mechanisms.parallel import four_bar, planar_3rpr, stewart_gough_ss, three_rps_ss
 
 BASE = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]]
 PLATFORM = [[0.0, 0.0], [0.4, 0.0], [0.2, 0.3]]
@@ -83,6 +84,7 @@ def bench_one(name, m, V, n_total_degree: int = 2) -> dict:
     t0 = time.perf_counter()
     st = start_set(ps)
     t_start = time.perf_counter() - t0
+    homotopy_solve_batch(ps, V[:1])                     # warm-up: the compiled tracker loads from Numba's cache
     t0 = time.perf_counter()
     results, qs = homotopy_solve_batch(ps, V)
     t_batch = time.perf_counter() - t0
@@ -144,14 +146,35 @@ def bench_tracker(name, m, V) -> dict:
     return out
 
 
-def tracker_table(rng, sizes=(20, 200)) -> None:
+def stewart_case(rng, k):
+    """(name, the 6-6 Stewart–Gough SS form of tests/test_big_systems.py, k leg-length sets of random poses)."""
+    g = np.random.default_rng(3)
+    a = np.deg2rad([0, 10, 120, 130, 240, 250]) + 0.05 * g.standard_normal(6)
+    b = np.deg2rad([-20, 40, 100, 160, 220, 280]) + 0.05 * g.standard_normal(6)
+    base = np.stack([np.cos(a), np.sin(a), 0.1 * g.standard_normal(6)], 1)
+    plat = 0.6 * np.stack([np.cos(b), np.sin(b), 0.1 * g.standard_normal(6)], 1)
+    p = np.array([0.0, 0.0, 1.0]) + 0.1 * rng.standard_normal((k, 3))
+    w = 0.2 * rng.standard_normal((k, 3))
+    R = np.stack([_rotvec(v) for v in w])
+    legs = np.linalg.norm(p[:, None] + np.einsum("kij,lj->kli", R, plat) - base[None], axis=-1)
+    return "Stewart–Gough 6-6 (SS)", stewart_gough_ss(base, plat), legs
+
+
+def _rotvec(v):
+    """R = exp([v]×) by Rodrigues' formula."""
+    th = np.linalg.norm(v)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / max(th, 1e-300)
+    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+
+def tracker_table(rng, sizes=(20, 200), stewart: bool = False) -> None:
     import numba
     print(f"\ncompiled tracker vs NumPy reference ({numba.get_num_threads()} Numba threads)")
     print("| mechanism | paths / instance | K | compiled: ms / instance (tracking only) | compiled tracking, CPU ms "
           "/ instance | NumPy: ms / instance (tracking only) | speed-up, tracking | all complete | same counts |")
     print("|---|---|---|---|---|---|---|---|---|")
     for k in sizes:
-        for name, m, V in cases(rng, k):
+        for name, m, V in cases(rng, k) + ([stewart_case(rng, k)] if stewart and k == sizes[0] else []):
             r = bench_tracker(name, m, V)
             c, n = r["compiled"], r["numpy"]
             print(f"| {name} | {r['S']} | {k} | {c[0]:.2f} ({c[1]:.2f}) | {c[4]:.2f} | {n[0]:.1f} ({n[1]:.1f}) "
@@ -164,7 +187,7 @@ def main(argv=None) -> None:
     k = 5 if "--quick" in argv else 20
     if "--tracker" not in argv:
         modes_table(k)
-    tracker_table(np.random.default_rng(1), (k, 10 * k))
+    tracker_table(np.random.default_rng(1), (k, 10 * k), stewart="--stewart" in argv)
 
 
 def modes_table(k: int) -> None:

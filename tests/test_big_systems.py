@@ -71,7 +71,7 @@ def test_stewart_gough_ss_has_40_postures_on_20_random_instances(stewart_geometr
     assert st.solutions.shape == (40, len(ps.variables))
     rng = np.random.default_rng(11)
     p = np.array([0.0, 0.0, 1.0]) + 0.1 * rng.standard_normal((20, 3))
-    R = lw.so3.exp(0.2 * rng.standard_normal((20, 3)))
+    R = lw.so3.rpy_to_R(0.2 * rng.standard_normal((20, 3)))
     values = _legs(base, plat, R, p)
     results, qs = homotopy_solve_batch(ps, values)
     keys = class_keys(ps, "output")
@@ -139,3 +139,33 @@ def test_real_delta_has_the_two_sphere_intersections_on_20_random_inputs():
         assert np.abs(got[:, None] - ref[None]).max(-1).min(1).max() < 1e-10
         found += 1
     assert found >= 15
+
+
+def _instances(name, rng):
+    """(mechanism, values (20, k) in its actuated order, the generic complex count) for the acceptance table."""
+    from linkwork.mechanisms.parallel import four_bar, slider_crank
+    if name == "four_bar":
+        return four_bar(4.0, 1.0, 3.0, 3.5), rng.uniform(-np.pi, np.pi, (20, 1)), 2
+    if name == "slider_crank":
+        return slider_crank(1.0, 3.0), rng.uniform(-np.pi, np.pi, (20, 1)), 2
+    if name == "delta":
+        return delta_robot(0.2, 0.05, 0.3, 0.8, parallelograms=True), rng.uniform(-0.6, 1.2, (20, 3)), 2
+    if name == "three_rps_ss":
+        return three_rps_ss(0.7, 1.0), rng.uniform(0.8, 1.3, (20, 3)), 16
+    return three_rps(0.7, 1.0), rng.uniform(0.8, 1.3, (20, 3)), 16
+
+
+@pytest.mark.parametrize("name", ["four_bar", "slider_crank", "delta",
+                                  pytest.param("three_rps_ss", marks=pytest.mark.slow),
+                                  pytest.param("three_rps", marks=pytest.mark.slow)])
+def test_generic_counts_on_20_random_instances(name):
+    m, values, count = _instances(name, np.random.default_rng(len(name)))
+    ps = cached_polynomial_system(m.compile())
+    results, qs = homotopy_solve_batch(ps, values)
+    keys = class_keys(ps, "output")
+    for r, q, v in zip(results, qs, values):
+        assert r.complete and r.counts["finite"] == count and r.counts["failed"] == 0
+        assert _pairwise_distinct(keys(r.solutions, v))
+        assert r.counts["certified_all"] == count and r.counts["separated"]
+        if len(q):
+            assert np.abs(ps.loop_model.phi(q)).max() < 1e-10 * ps.loop_model.scale

@@ -460,7 +460,8 @@ def test_solve_mode_k_is_the_kth_of_modes(capsys):
 # ============================================================== modes
 def test_modes_of_the_three_rps(capsys):
     doc = run_json(["modes", "three_rps", "--set", "1.2", "1.0", "0.8"])
-    assert doc["output"] == "platform" and doc["search"] == {"n_starts": 200, "seed": 0}
+    assert doc["output"] == "platform" and doc["search"] == {"n_starts": None, "seed": 0}     # the homotopy
+    assert doc["report"]["method"] == "homotopy" and doc["report"]["complete"] and doc["report"]["finite"] == 16
     assert [m["index"] for m in doc["modes"]] == list(range(1, 9))
     z = sorted(m["output"]["p"][2] for m in doc["modes"])
     np.testing.assert_allclose(z, sorted([s * v for v in RPS_MODES_Z for s in (1, -1)]), atol=1e-4)
@@ -512,7 +513,7 @@ def test_mobility_text_says_what_the_counts_mean(capsys):
     assert "dependent" in out                                     # the library's note on the λ = 6 count
     out = run_main(["mobility", "delta_robot", "--ascii"], capsys).out
     out.encode("ascii")
-    assert "6 distance constraint(s)" in out and "- 6 = 3" in out
+    assert "3 distance constraint(s)" in out and "6(7 - 6 - 1) + 6 - 3 = 3" in out         # the real delta
 
 
 # ============================================================== symbolic

@@ -82,7 +82,8 @@ def test_real_delta_in_millimetres_is_the_same_robot():
 
 def test_six_rod_model_has_the_level_assemblies_and_tilted_ones():
     th = np.array([0.3, 0.2, 0.4])
-    modes = lw.assembly_modes(delta_robot(*GEOMETRY), {f"theta{i + 1}": th[i] for i in range(3)})
+    modes = lw.assembly_modes(delta_robot(*GEOMETRY, parallelograms=False), {f"theta{i + 1}": th[i] for i in range(3)},
+                              n_starts=200)                 # multistart: a lower bound, enough to see tilted ones
     level = [s.pose("platform")[1] for s in modes if np.abs(s.pose("platform")[0] - np.eye(3)).max() < 1e-8]
     tilted = [s for s in modes if np.abs(s.pose("platform")[0] - np.eye(3)).max() > 1e-3]
     want = sphere_intersection(th, *GEOMETRY)

@@ -4,6 +4,7 @@ and steps; H and H_X against the NumPy evaluation, H_t against a central differe
 mechanism's coefficients against PolynomialSystem.coefficients."""
 
 import itertools
+from functools import lru_cache
 
 import numpy as np
 import pytest
@@ -21,6 +22,15 @@ from linkwork.mechanisms.parallel import four_bar, planar_3rpr, slider_crank, th
 
 BASE = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]]
 PLATFORM = [[0.0, 0.0], [0.4, 0.0], [0.2, 0.3]]
+MECHANISMS = {"4-bar": lambda: four_bar(4.0, 1.0, 3.0, 3.5), "slider-crank": lambda: slider_crank(1.0, 3.0, 0.3),
+              "3-RPR": lambda: planar_3rpr(BASE, PLATFORM), "3-RPS-SS": lambda: three_rps_ss(0.7, 1.0)}
+
+
+@lru_cache(maxsize=None)
+def closure(name):
+    """(mechanism, its PolynomialSystem), derived once per test session."""
+    m = MECHANISMS[name]()
+    return m, polynomial_system(m.compile())
 
 
 def dense(n_vars, degree, rng):
@@ -52,11 +62,9 @@ def assert_same_tracks(F, starts, gamma, group=None, seed=0, singular_tol=None):
 
 
 # ----------------------------------------------------------------------------- atoms
-@pytest.mark.parametrize("make", [lambda: four_bar(4.0, 1.0, 3.0, 3.5), lambda: slider_crank(1.0, 3.0, 0.3),
-                                  lambda: planar_3rpr(BASE, PLATFORM), lambda: three_rps_ss(0.7, 1.0)],
-                         ids=["4-bar", "slider-crank", "3-RPR", "3-RPS-SS"])
-def test_atom_form_equals_the_mechanisms_coefficients(make):
-    ps = polynomial_system(make().compile())
+@pytest.mark.parametrize("name", list(MECHANISMS))
+def test_atom_form_equals_the_mechanisms_coefficients(name):
+    _, ps = closure(name)
     fam = parameter_family(ps)
     assert fam.atoms is not None
     rng = np.random.default_rng(3)
@@ -118,7 +126,7 @@ def numpy_parameter_homotopy(fam, Pu, pg, gamma, patch, seed=0):
 
 
 def test_parameter_evaluation_equals_numpy_and_H_t_a_central_difference():
-    ps = polynomial_system(three_rps_ss(0.7, 1.0).compile())
+    _, ps = closure("3-RPS-SS")
     fam = parameter_family(ps)
     rng = np.random.default_rng(11)
     Pu = rng.uniform(0.8, 1.3, (2, 3)) + 0j
@@ -178,7 +186,7 @@ def test_compiled_groups_equal_numpy_and_one_by_one():
 
 
 def test_compiled_parameter_tracks_equal_numpy_for_the_4_bar():
-    ps = polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile())
+    _, ps = closure("4-bar")
     fam, st = parameter_family(ps), start_set(ps)
     Pu = np.array([[0.3], [2.5], [-1.0]], complex)
     patch, gamma = random_patch(5, 0), np.exp(1.1j)
@@ -198,13 +206,10 @@ def test_compiled_parameter_tracks_equal_numpy_for_the_4_bar():
     assert np.all(np.linalg.norm(X - Xr, axis=1) <= 1e-9 * np.linalg.norm(Xr, axis=1))
 
 
-@pytest.mark.parametrize("make, values", [
-    (lambda: four_bar(4.0, 1.0, 3.0, 3.5), [[0.5], [2.0], [-2.9]]),
-    (lambda: planar_3rpr(BASE, PLATFORM), None),
-    (lambda: three_rps_ss(0.7, 1.0), [[1.2, 1.0, 0.8], [1.0, 1.1, 0.9]])], ids=["4-bar", "3-RPR", "3-RPS-SS"])
-def test_compiled_parameter_homotopy_gives_todays_solutions(make, values):
-    m = make()
-    ps = polynomial_system(m.compile())
+@pytest.mark.parametrize("name, values", [("4-bar", [[0.5], [2.0], [-2.9]]), ("3-RPR", None),
+                                          ("3-RPS-SS", [[1.2, 1.0, 0.8], [1.0, 1.1, 0.9]])])
+def test_compiled_parameter_homotopy_gives_todays_solutions(name, values):
+    m, ps = closure(name)
     if values is None:
         home = np.array([float(m.home[n]) for n in ps.loop_model.actuated_names])
         values = home * np.array([[1.0, 1.0, 1.0], [0.9, 1.1, 1.05]])
@@ -217,7 +222,7 @@ def test_compiled_parameter_homotopy_gives_todays_solutions(make, values):
 
 
 def test_paths_out_of_steps_fail_and_are_counted_and_bad_input_is_refused():
-    ps = polynomial_system(three_rps_ss(0.7, 1.0).compile())
+    _, ps = closure("3-RPS-SS")
     fam, st = parameter_family(ps), start_set(ps)
     [r] = track_parameters(fam, st, np.array([[1.2, 1.0, 0.8]]), max_steps=3)
     assert r.counts["failed"] == len(st.solutions) and not r.complete            # none silently dropped

@@ -108,10 +108,12 @@ def test_the_closure_closes_at_the_q_a_target_came_from(make, frame, cut):
         assert np.abs(sol.pose("target")[1] - p).max() < 1e-10     # the target body G sits at the pose
 
 
-@pytest.mark.parametrize("make,frame", [(lw.mechanisms.puma560, "link6"),
-                                        pytest.param(lambda: random_dh_arm(5), "link6", marks=pytest.mark.slow)],
-                         ids=["puma560", "6R"])
-@pytest.mark.parametrize("cut", ["weld", "joint"])
+@pytest.mark.parametrize("make,frame,cut", [
+    pytest.param(lw.mechanisms.puma560, "link6", "joint", marks=pytest.mark.slow),
+    pytest.param(lw.mechanisms.puma560, "link6", "weld", marks=pytest.mark.slow),
+    pytest.param(lambda: random_dh_arm(5), "link6", "joint", marks=pytest.mark.slow),
+    pytest.param(lambda: random_dh_arm(5), "link6", "weld", marks=pytest.mark.slow)],
+    ids=["puma560-joint", "puma560-weld", "6R-joint", "6R-weld"])
 def test_polynomial_closure_has_12_or_10_unknowns_and_vanishes_at_cos_sin_q(make, frame, cut):
     m = make()
     mech = ik_mechanism(m, frame, cut=cut)
@@ -254,7 +256,7 @@ def test_all_solutions_errors_and_an_unreachable_pose():
         with pytest.raises(InputError, match=msg):
             lw.inverse_kinematics(m, "link6", target, all_solutions=True, **kw)
     with pytest.raises(InputError, match="batch"):
-        lw.inverse_kinematics(m, "link6", np.stack([T, T]), all_solutions=True)
+        lw.inverse_kinematics(m, "link6", np.stack([[T, T]]), all_solutions=True)
     far = T.copy()
     far[:3, 3] = (3.0, 0.0, 0.5)
     with pytest.raises(ConvergenceError, match="no solution"):
@@ -262,6 +264,21 @@ def test_all_solutions_errors_and_an_unreachable_pose():
     sol = lw.inverse_kinematics(m, "link6", far, all_solutions=True, method="multistart", raise_on_failure=False)
     assert len(sol) == 0 and sol.outside_limits.shape == (0, 6) and sol.report["solutions"] == 0
     assert "no_real_solution" in sol.report
+
+
+def test_a_batch_of_targets_gives_one_result_each_equal_to_one_by_one():
+    m, qs = _puma_targets(3, 12)
+    T = lw.kinematics(m, qs).T_WB[:, -1]
+    far = T[0].copy()
+    far[:3, 3] = (3.0, 0.0, 0.5)
+    out = lw.inverse_kinematics(m, "link6", np.concatenate([T, far[None]]), all_solutions=True,
+                                method="multistart", raise_on_failure=False)
+    assert isinstance(out, list) and len(out) == 4 and len(out[3]) == 0 and len(out[3].outside_limits) == 0
+    for k in range(3):
+        one = lw.inverse_kinematics(m, "link6", T[k], all_solutions=True, method="multistart")
+        assert np.array_equal(out[k].q, one.q) and np.array_equal(out[k].outside_limits, one.outside_limits)
+    with pytest.raises(ConvergenceError, match="at 1 of 4 targets"):
+        lw.inverse_kinematics(m, "link6", np.concatenate([T, far[None]]), all_solutions=True, method="multistart")
 
 
 def test_all_ik_solutions_directly_takes_the_length_scale():
@@ -293,3 +310,63 @@ def test_cli_ik_all_lists_the_closed_form_solutions(capsys):
     assert "Every inverse-kinematics solution" in out and "outside the joint limits" in out and "q6" in out
     assert main(["ik", "puma560", "--xyz", "0.5", "0", "0.9", "--all"]) == 2
     assert "give --rpy" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- by homotopy (the default)
+@pytest.mark.slow
+def test_puma_homotopy_gives_exactly_the_8_closed_form_solutions_certified_and_complete():
+    m, qs = _puma_targets(4, 41)
+    for q in qs:
+        R, p = _pose(m, "link6", q)
+        sol = lw.inverse_kinematics(m, "link6", (R, p), all_solutions=True)
+        rep = sol.report
+        assert sol.complete and rep["method"] == "homotopy" and rep["failed"] == 0 and rep["path_jumps"] == 0
+        assert rep["finite"] == 16 and rep["real"] == 16 and rep["certified"] == 16   # 8 poses × k_C = ±k_P
+        every = np.concatenate([sol.q, sol.outside_limits])
+        assert every.shape == (8, 6) and rep["solutions"] == 8 and rep["other_orientation"] == 8
+        for row in puma560_ik(R, p):                                             # the closed form
+            assert np.sum(_same_q(m, every, row, 1e-8)) == 1
+        fk_R, fk_p = _pose(m, "link6", every)
+        assert np.abs(fk_p - p).max() < 1e-10 * sol.scale and np.abs(fk_R - R).max() < 1e-10
+        assert np.all(sol.certified)
+    batch = lw.inverse_kinematics(m, "link6", lw.kinematics(m, qs).T_WB[:, -1], all_solutions=True)
+    for b, q in zip(batch, qs):                       # all 4 × 16 paths in one batch: the same answers
+        one = lw.inverse_kinematics(m, "link6", _pose(m, "link6", q), all_solutions=True)
+        assert b.complete and np.abs(b.q - one.q).max(initial=0) < 1e-9
+        assert len(b.outside_limits) == len(one.outside_limits)
+    other = lw.inverse_kinematics(m, "link6", (R, p), all_solutions=True, seed=1)      # another γ, same answer
+    assert other.complete and np.abs(other.q - sol.q).max() < 1e-9
+    assert len(other.outside_limits) == len(sol.outside_limits)
+
+
+@pytest.mark.slow
+def test_a_general_6r_by_homotopy_returns_only_solutions_of_the_pose_and_says_if_it_is_complete():
+    m = random_dh_arm(3)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-2, 2, 6)
+    R, p = _pose(m, "link6", q)
+    sol = lw.inverse_kinematics(m, "link6", (R, p), all_solutions=True, raise_on_failure=False)
+    rep = sol.report
+    fk_R, fk_p = _pose(m, "link6", sol.q)
+    assert np.abs(fk_p - p).max(initial=0) < 1e-10 * sol.scale and np.abs(fk_R - R).max(initial=0) < 1e-10
+    assert rep["complete"] == (rep["failed"] == 0 and rep["path_jumps"] == 0)
+    assert rep["finite_paths"] + rep["at_infinity"] + rep["failed"] + rep["extraneous"] == rep["paths"]
+    if rep["complete"]:                      # a general 6R: 16 complex solutions, × 2 axis branches
+        assert rep["finite"] == 32 and len(sol.q) % 2 == 0 and np.any(_same_q(m, sol.q, q, 1e-8))
+        ms = lw.inverse_kinematics(m, "link6", (R, p), all_solutions=True, method="multistart")
+        for row in ms.q:
+            assert np.sum(_same_q(m, sol.q, row, 1e-8)) == 1
+
+
+@pytest.mark.slow
+def test_cli_ik_all_by_homotopy_json_carries_the_report(capsys):
+    import json
+
+    from linkwork.cli import main
+    assert main(["ik", "puma560", "--xyz", "0.5", "-0.15", "0.9", "--rpy", "0", "90", "0", "--deg", "--all",
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    rep = doc["report"]
+    assert rep["method"] == "homotopy" and rep["complete"] and rep["paths"] == 16 and rep["failed"] == 0
+    assert isinstance(rep["start_set"], dict) and len(doc["solutions"]) + len(doc["outside_limits"]) == 8
+    assert all(doc["certified"]) and max(doc["position_error"]) < 1e-10

@@ -88,7 +88,8 @@ READY = {
     "stewart_gough_ss": lambda: stewart_gough_ss(BASE, PLAT),
     "planar_3rpr": lambda: planar_3rpr(B3, P3),
     "planar_3rpr_ss": _planar_3rpr_ss,
-    "delta_robot": lambda: delta_robot(0.2, 0.05, 0.3, 0.6),
+    "delta_robot": lambda: delta_robot(0.2, 0.05, 0.3, 0.6, parallelograms=False),     # the six-rod model
+    "delta_real": lambda: delta_robot(0.2, 0.05, 0.3, 0.6),
     "cart": _slider_and_passive_length,
 }
 

@@ -338,7 +338,7 @@ def test_inline_tables_and_dotted_keys_are_accepted():
 
 
 def test_home_composite_joints_and_coordinates():
-    m = load_mechanism("delta_robot")
+    m = load_mechanism("stewart_gough_ss")
     assert m.home["rot"].tolist() == [0.0, 0.0, 0.0]
     text = dump_mechanism(m).replace("rot = [0.0, 0.0, 0.0]", "rot_2 = 0.25")
     assert parse_mechanism(text).home["rot_2"] == 0.25

@@ -157,8 +157,9 @@ def test_assembly_modes_by_homotopy_reports_every_path():
     rep = modes.report
     assert rep["method"] == "homotopy" and rep["complete"] and rep["modes"] == 2 and rep["mode_certified"] == [True, True]
     assert rep["paths"] == rep["finite_paths"] + rep["extraneous"] + rep["at_infinity"] + rep["failed"]
-    ms = lw.assembly_modes(m, {"theta2": 0.5})                            # the default stays multistart
-    assert not hasattr(ms, "report")
+    assert lw.assembly_modes(m, {"theta2": 0.5}).modes_report.method == "homotopy"      # the default
+    ms = lw.assembly_modes(m, {"theta2": 0.5}, n_starts=40)               # giving n_starts picks multistart
+    assert not hasattr(ms, "report") and ms.modes_report.method == "multistart" and not ms.modes_report.complete
     got = sorted(float(s.q["theta4"]) for s in modes)
     assert np.allclose(got, sorted(float(s.q["theta4"]) for s in ms), atol=1e-10)
     for s in modes:

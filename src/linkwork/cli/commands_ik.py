@@ -88,10 +88,23 @@ def _text(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _plain(x):
+    """A report as JSON values: mappings and sequences kept, NumPy numbers as Python ones."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in x]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    return float(x) if isinstance(x, (float, np.floating)) else x
+
+
 def _all_document(ctx, sol, target, deg: bool) -> dict:
     conv = (lambda n, v: math.degrees(v) if deg and ctx.kind[n] == "R" else v)
     rows = (lambda Q: [[float(conv(n, v)) for n, v in zip(ctx.q_names, q)] for q in Q])
-    rep = {k: (v if isinstance(v, (bool, str)) or v is None else int(v)) for k, v in sol.report.items()}
+    rep = _plain(sol.report)
     return {"command": "ik", "all": True, "linkwork_version": package_version(), "mechanism": ctx.info(),
             "frame": sol.frame, "units": {"angle": "deg" if deg else "rad"}, "target": target,
             "coordinate_names": list(ctx.q_names), "solutions": rows(sol.q), "outside_limits": rows(sol.outside_limits),

@@ -79,11 +79,12 @@ def configure_modes(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", nargs="+", metavar="NAME=VALUE", required=True,
                    help="actuated joint values (rad or m), name=value or in the actuated order")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
-    p.add_argument("--starts", type=int, default=200, metavar="N", help="seeded random starts (default 200)")
+    p.add_argument("--starts", type=int, default=None, metavar="N",
+                   help="seeded random starts of multistart (default 200; giving it picks multistart)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the starts or of the homotopy's γ (default 0)")
-    p.add_argument("--method", choices=("multistart", "homotopy"), default="multistart",
-                   help="multistart (default: fast, may miss modes) or homotopy (every mode, with path counts "
-                        "and certificates; small systems)")
+    p.add_argument("--method", choices=("multistart", "homotopy"), default=None,
+                   help="homotopy (the default: every mode, with path counts and certificates; a large mechanism "
+                        "first builds its start set by monodromy, once, cached) or multistart (fast, may miss modes)")
     p.add_argument("--distinct", choices=("output", "configuration"), default="output",
                    help="modes are distinct poses of the output body (default) or of every body "
                         "(lists the universal-joint flips etc. as variants)")
@@ -104,7 +105,7 @@ def _output_entry(ctx, kin, out):
 def run_modes(args: argparse.Namespace) -> int:
     ctx = load(args.file)
     need_loops(ctx, "modes", "its coordinates fix its one configuration")
-    if args.starts < 1:
+    if args.starts is not None and args.starts < 1:
         raise InputError(f"--starts must be at least 1, got {args.starts}")
     act = actuated_values(ctx, args.set, args.deg)
     out = args.body or default_output(ctx)
@@ -123,9 +124,9 @@ def run_modes(args: argparse.Namespace) -> int:
                         "output": _output_entry(ctx, kin, out), "certified": cert})
     inputs = [c for c in entries[0]["coordinates"] if c["role"] == "actuated"] if entries else []
     doc = report.document("modes", ctx.info(), coordinates=inputs, modes=entries, output=out,
-                          search={"n_starts": args.starts, "seed": args.seed}, report=rep.as_dict())
+                          search={"n_starts": rep.n_starts, "seed": args.seed}, report=rep.as_dict())
     vals = ", ".join(f"{c['name']} = {c['q']:g} {c['unit']}" for c in inputs)
-    how = (f"{args.starts} seeded starts, seed {args.seed}" if args.method == "multistart" else
+    how = (f"{rep.n_starts} seeded starts, seed {args.seed}" if rep.method == "multistart" else
            f"homotopy, seed {args.seed}")
     head = [ctx.title(), f"{len(entries)} real assembly mode(s) for {vals} ({how}); 'linkwork solve --mode K' "
                          "solves for mode K", ""]

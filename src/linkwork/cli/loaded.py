@@ -288,8 +288,9 @@ def need_loops(ctx: Loaded, command: str, instead: str) -> None:
                          + instead)
 
 
-def modes(ctx: Loaded, actuated: Mapping, n_starts: int = 200, seed: int = 0) -> list:
-    return assembly_modes(ctx.mech, actuated, n_starts=n_starts, seed=seed)
+def modes(ctx: Loaded, actuated: Mapping, seed: int = 0) -> list:
+    """The assembly modes as numbered by ``linkwork modes`` (its default: the homotopy)."""
+    return assembly_modes(ctx.mech, actuated, seed=seed)
 
 
 def guess(ctx: Loaded, args, actuated: Mapping):

@@ -27,7 +27,7 @@ the step doubles after 3 accepted steps (≤ max_step) and halves on a rejection
 Linear systems by Gaussian elimination with partial pivoting (an exactly zero pivot gives NaN, so the
 step is rejected, where NumPy's reference would take a least-squares step).  complex128 throughout.
 Compiled on first use, with Numba's on-disk cache like the project's other kernels (the first compile
-takes about 30 s on a loaded 2-core machine; a later process loads it in about a second).
+takes 30–70 s on a loaded 2-core machine; a later process loads it in about a second).
 
 >>> import numpy as np
 >>> from linkwork.homotopy.system import PolySystem
@@ -149,7 +149,10 @@ def _atom_form(entries, shape, pars, ang):
         for flat, v in terms.get(mono, {}).items():
             K[(u,) + np.unravel_index(flat, shape)] = v
     Eu = np.array(monos, np.int64).reshape(len(monos), len(gens))
-    return AtomForm(Eu, K, np.array(ang, bool))
+    out = AtomForm(Eu, K, np.array(ang, bool))
+    for arr in out:                                      # memoised: shared, so read-only
+        arr.setflags(write=False)
+    return out
 
 
 # ----------------------------------------------------------------------------- the homotopy data
@@ -201,31 +204,45 @@ class AtomHomotopy:
 
 
 def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
-    """The kernel's tuple of arrays: the structural entries (row, term, X₀ power) of C, K as sparse
-    (u, entry, value) triples per coefficient set, atoms, parameters, 1/w, γ, patch, and the monomials
-    x^E[t] as (variable, exponent) lists (CSR: mptr, mvar, mexp)."""
+    """The kernel's tuple of arrays: the structural entries (row, term, X₀ power) of C; per coefficient
+    set, K's constant atom monomial as C0 (nK, entries) and its other terms as sparse (u, entry, value)
+    triples, and the entries they touch (the only ones that vary along a path: vptr, ve); atoms,
+    parameters, 1/w, γ, patch, the monomials x^E[t] as (variable, exponent) lists (mptr, mvar, mexp), and
+    the distinct (X₀ power, term) pairs of the entries (ez: each entry's pair; zp, zt; zptr: their gradients)."""
     nK, Tu, n, T = K.shape
     used = np.any(K != 0, axis=(0, 1))                                            # (n, T)
     ei, et = np.nonzero(used)
     ep = np.maximum(d[ei] - E.sum(1)[et], 0)
     entry = -np.ones((n, T), np.int64)
     entry[ei, et] = np.arange(len(ei))
-    kptr, ku, ke, kv = [0], [], [], []
+    zero = np.flatnonzero(~Eu.reshape(Tu, -1).any(1))                            # the constant atom monomial
+    u0 = int(zero[0]) if len(zero) else -1
+    C0 = np.zeros((nK, len(ei)), complex)
+    kptr, ku, ke, kv, vptr, ve = [0], [], [], [], [0], []
     for k in range(nK):
         u, i, tt = np.nonzero(K[k])
+        const = u == u0
+        np.add.at(C0[k], entry[i[const], tt[const]], K[k][u[const], i[const], tt[const]])
+        u, i, tt = u[~const], i[~const], tt[~const]
         ku.append(u)
         ke.append(entry[i, tt])
         kv.append(K[k][u, i, tt])
         kptr.append(kptr[-1] + len(u))
+        ve.append(np.unique(entry[i, tt]))
+        vptr.append(vptr[-1] + len(ve[-1]))
     a_of = np.concatenate([[0], np.cumsum(np.where(ang, 2, 1))])[:-1] if len(ang) else np.zeros(0, np.int64)
     mt, mv = np.nonzero(E)                                                        # sparse monomials
     mptr = np.concatenate([[0], np.cumsum(np.bincount(mt, minlength=len(E)))])
+    zk, ez = np.unique(np.stack([ep, et], 1).reshape(-1, 2), axis=0, return_inverse=True)   # (X₀ power, term)
+    zp, zt, ez = zk[:, 0], zk[:, 1], np.asarray(ez).reshape(-1)
+    zptr = np.concatenate([[0], np.cumsum(np.diff(mptr)[zt])])
     c = np.ascontiguousarray
     i64 = np.int64
     return (c(E, i64), c(ep, i64), c(ei, i64), c(et, i64), c(kptr, i64), c(np.concatenate(ku), i64),
             c(np.concatenate(ke), i64), c(np.concatenate(kv), complex), c(Eu.reshape(Tu, -1), i64),
             c(a_of, i64), c(ang, i64), c(Pu, complex), c(Pg, complex), c(kidx, i64), c(1.0 / w, complex),
-            c(np.array([gamma]), complex), c(patch, complex), c(mptr, i64), c(mv, i64), c(E[mt, mv], i64))
+            c(np.array([gamma]), complex), c(patch, complex), c(mptr, i64), c(mv, i64), c(E[mt, mv], i64),
+            c(C0, complex), c(vptr, i64), c(np.concatenate(ve), i64), c(ez, i64), c(zp, i64), c(zt, i64), c(zptr, i64))
 
 
 def total_degree_homotopy(F, gamma: complex, patch) -> AtomHomotopy:
@@ -307,11 +324,21 @@ def _solve_py(A, b, x):
 
 
 def _coefficients_py(t, g, hd, want_t, ws):
-    """C(t) and dC/dt of group g on the structural entries, into ws[0], ws[1] — kept when the last call
-    was at the same (t, g) (RK4's two midpoint stages, the corrections at the step's end: C(t) 3 times a
-    step instead of 7; ws[11] holds that last (t, g, with dC/dt))."""
-    E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp = hd
+    """C(t) and dC/dt of group g on the structural entries, into ws[0], ws[1] (dC/dt only on the varying
+    entries) — kept when the last call was at the same (t, g) (RK4's two midpoint stages, the corrections
+    at the step's end: C(t) 3 times a step instead of 7; ws[11] holds that last (t, g, with dC/dt, the
+    group of the constant part ws[12] and of K / w, ws[13]))."""
+    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
+     ez, zp, zt, zptr) = hd
     c, ct, A, dA, apw, um, dum, memo = ws[0], ws[1], ws[2], ws[3], ws[4], ws[9], ws[10], ws[11]
+    cbase, kvw = ws[12], ws[13]
+    k = kidx[g]
+    if memo[3] != g:                                    # a new group: its constant part, K / w
+        for e in range(len(ei)):
+            cbase[e] = C0[k, e] * winv[g, ei[e]]
+        for q in range(kptr[k], kptr[k + 1]):
+            kvw[q] = kv[q] * winv[g, ei[ke[q]]]
+        memo[3], memo[0] = g, np.nan
     if memo[0] == t and memo[1] == g and (memo[2] > 0.5 or not want_t):
         return
     memo[0], memo[1], memo[2] = t, g, 1.0 if want_t else 0.0
@@ -349,22 +376,20 @@ def _coefficients_py(t, g, hd, want_t, ws):
                     dmon += r
             dum[u] = dmon
     for e in range(len(ei)):
-        c[e] = 0.0
-        ct[e] = 0.0
-    k = kidx[g]
+        c[e] = cbase[e]
+    for q in range(vptr[k], vptr[k + 1]):
+        ct[ve[q]] = 0.0
     for q in range(kptr[k], kptr[k + 1]):
-        c[ke[q]] += kv[q] * um[ku[q]]
+        c[ke[q]] += kvw[q] * um[ku[q]]
         if want_t:
-            ct[ke[q]] += kv[q] * dum[ku[q]]
-    for e in range(len(ei)):
-        c[e] *= winv[g, ei[e]]
-        ct[e] *= winv[g, ei[e]]
+            ct[ke[q]] += kvw[q] * dum[ku[q]]
 
 
 def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
     """(H, H_X, H_t) of the homotopy at one projective point X, time t, group g (into H, HX, Ht); the
     monomials x^E[t] sparse (only their variables: mptr, mvar, mexp)."""
-    E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp = hd
+    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
+     ez, zp, zt, zptr) = hd
     _coefficients(t, g, hd, want_t, ws)
     c, ct, pw, p0, mx, gx = ws[0], ws[1], ws[5], ws[6], ws[7], ws[8]
     T, n = E.shape
@@ -386,21 +411,32 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
                 if q2 != q:
                     r *= pw[mvar[q2], mexp[q2]]
             gx[q] = r
+    za, zb, zg = ws[14], ws[15], ws[16]
+    for z in range(len(zp)):                            # X₀^p x^E[t], its X₀- and x-derivatives, once per pair
+        tt, p = zt[z], zp[z]
+        za[z] = p0[p] * mx[tt]
+        zb[z] = p * p0[p - 1] * mx[tt] if p > 0 else 0.0j
+        o, q0 = zptr[z], mptr[tt]
+        for r in range(mptr[tt + 1] - q0):
+            zg[o + r] = p0[p] * gx[q0 + r]
     for i in range(n + 1):
         H[i] = 0.0
         Ht[i] = 0.0
         for j in range(n + 1):
             HX[i, j] = 0.0
     for e in range(len(ei)):
-        i, tt, p = ei[e], et[e], ep[e]
-        cp = c[e] * p0[p]
-        H[i] += cp * mx[tt]
-        if p > 0:
-            HX[i, 0] += c[e] * p * p0[p - 1] * mx[tt]
-        for q in range(mptr[tt], mptr[tt + 1]):
-            HX[i, mvar[q] + 1] += cp * gx[q]
-        if want_t:
-            Ht[i] += ct[e] * p0[p] * mx[tt]
+        i, z = ei[e], ez[e]
+        ce = c[e]
+        H[i] += ce * za[z]
+        HX[i, 0] += ce * zb[z]
+        o, q0 = zptr[z], mptr[zt[z]]
+        for r in range(mptr[zt[z] + 1] - q0):
+            HX[i, mvar[q0 + r] + 1] += ce * zg[o + r]
+    if want_t:                                          # only the entries that vary along the path
+        k = kidx[g]
+        for q in range(vptr[k], vptr[k + 1]):
+            e = ve[q]
+            Ht[ei[e]] += ct[e] * za[ez[e]]
     s = -1.0 + 0.0j
     for j in range(n + 1):
         s += patch[j] * X[j]
@@ -410,7 +446,8 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
 
 def _workspace_py(hd, n1):
     """The per-path scratch arrays of _coefficients / _evaluate."""
-    E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp = hd
+    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
+     ez, zp, zt, zptr) = hd
     ne, Tu, na = len(ei), Eu.shape[0], Eu.shape[1]
     me = max(1, np.max(E)) if E.size else 1
     mu = max(1, np.max(Eu)) if Eu.size else 1
@@ -420,7 +457,8 @@ def _workspace_py(hd, n1):
     return (z(ne, np.complex128), z(ne, np.complex128), z(na, np.complex128), z(na, np.complex128),
             z((na, mu + 1), np.complex128), z((n, me + 1), np.complex128), z(md + 1, np.complex128),
             z(T, np.complex128), z(len(mvar), np.complex128), z(Tu, np.complex128), z(Tu, np.complex128),
-            np.full(3, np.nan))
+            np.full(4, np.nan), z(ne, np.complex128), z(len(kv), np.complex128), z(len(zp), np.complex128),
+            z(len(zp), np.complex128), z(zptr[-1], np.complex128))
 
 
 def _velocity_py(X, t, g, hd, ws, H, HX, Ht, v):

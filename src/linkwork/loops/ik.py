@@ -244,18 +244,21 @@ def _all_solutions(model, frame, target_pose, guess, position_only, tol, raise_o
     if guess is not None:
         raise InputError("all_solutions lists every solution: it takes no guess")
     R_t, p_t = _target(target_pose, False)
-    if p_t.shape != (3,):
-        raise InputError(f"all_solutions takes one target pose (4, 4) or (R (3, 3), p (3,)), not a batch of "
-                         f"{p_t.shape[:-1]}")
+    if p_t.ndim > 2:
+        raise InputError(f"all_solutions takes one target pose (4, 4) or (R (3, 3), p (3,)), or a 1-D batch "
+                         f"(K, 4, 4) (a list of results), not a batch of shape {p_t.shape[:-1]}")
     tol = 1e-10 if tol is None else float(tol)
     if not tol > 0:
         raise InputError(f"tol must be positive, got {tol}")
     L = length_scale(model, frame)
     sol = all_ik_solutions(model, frame, R_t, p_t, L, method=method, seed=seed, tol=tol)
-    if raise_on_failure and not len(sol):
+    bad = [k for k, s in enumerate([sol] if p_t.ndim == 1 else sol) if not len(s)]
+    if raise_on_failure and bad:
+        s = sol if p_t.ndim == 1 else sol[bad[0]]
+        which = "" if p_t.ndim == 1 else f" at {len(bad)} of {len(sol)} targets (first: {bad[0]})"
         err = ConvergenceError(
-            f"inverse kinematics of {frame!r}: no solution inside the joint limits ({len(sol.outside_limits)} "
-            f"outside them; {sol.report.get('method')} report {sol.report})")
+            f"inverse kinematics of {frame!r}: no solution inside the joint limits{which} ({len(s.outside_limits)} "
+            f"outside them; {s.report.get('method')} report {s.report})")
         err.result = sol
         raise err
     return sol
@@ -275,7 +278,8 @@ def inverse_kinematics(model: Model, frame: str, target_pose, guess=None, *, pos
     Raises :class:`~linkwork.errors.ConvergenceError` naming the residual and the failed targets
     (the result is its ``.result``) unless ``raise_on_failure=False``.
 
-    ``all_solutions=True``: every solution of one full pose (no guess, no batch, not position_only),
+    ``all_solutions=True``: every solution of one full pose (no guess, not position_only; a 1-D batch
+    (K, 4, 4) gives a list of K results),
     as an :class:`~linkwork.loops.ik_closure.IKSolutions` (:func:`~linkwork.loops.ik_closure.all_ik_solutions`:
     the loop closure of :func:`~linkwork.loops.ik_closure.ik_mechanism` solved by homotopy, ``method``
     "homotopy" or "multistart", ``seed``; each solution reproduces the pose to ``tol`` (default 1e-10)

@@ -10,17 +10,21 @@ The frame F of a tree Model must coincide with a target G.  That is a closed loo
 
           p_WG = (px, py, pz),     R_WG = R_x(a) R_y(b) R_z(c)      (:func:`target_values`),
 
-  (c) closed by a ``fixed`` cut joint ``target_weld`` between F (placed at (R_BF, p_BF) on its
-      body) and G: 6 rows (3 positions, and x_F·y_G = y_F·z_G = z_F·x_G = 0).
+  (c) closed by a cut (:func:`ik_mechanism`'s ``cut``): ``"weld"``, a ``fixed`` cut joint
+      ``target_weld`` between F (placed at (R_BF, p_BF) on its body) and G — 6 rows (3 positions and
+      x_F·y_G = y_F·z_G = z_F·x_G = 0) — or ``"joint"``: G carries the body B of the arm's last
+      (revolute) joint by a tree weld T_GB = T_BF⁻¹ and that joint is cut — 5 rows (3 coincidence,
+      2 axis alignment n₁·k_C = n₂·k_C = 0), its angle read from its frames.
 
 Nothing else is written for inverse kinematics: :func:`linkwork.loops.polynomial.polynomial_system`
-derives the polynomial closure of this mechanism (for a 6R arm 12 unknowns c_i, s_i with the target
-pose as parameters) and the homotopy machinery solves it.  The three orientation rows also vanish
-when R_WFᵀ R_WG is one of 7 other rotations (diag(1, −1, −1) and its likes, and signed cyclic
-permutations), so the closure has more real solutions than the inverse kinematics: every candidate
-is checked through the forward kinematics, R_WF = R_WG and p_WF = p_WG (to 1e-10 relative to the
-arm's length scale L), and the others are counted as ``other_orientation`` in the report, not
-returned.
+derives the polynomial closure of this mechanism (for a 6R arm 12 unknowns c_i, s_i with the weld, 10
+with the cut joint, the target pose as the parameters) and the homotopy machinery solves it.  Both
+cuts admit solutions that are not the pose: the weld's orientation rows also vanish when R_WFᵀ R_WG is
+one of 7 other rotations (the half turns diag(1, −1, −1), … and four signed cyclic permutations of the
+axes: 8 branches), the axis rows when k_C = −k_P (2 branches) — so :func:`all_ik_solutions` cuts the
+last joint when it is a revolute (:func:`closure_cut`), and checks every candidate through the forward
+kinematics, R_WF = R_WG and p_WF = p_WG (to 1e-10 relative to the arm's length scale L); the others
+are counted as ``other_orientation`` in the report, not returned.
 
 >>> import numpy as np, linkwork as lw
 >>> m = lw.mechanisms.puma560()
@@ -245,16 +249,11 @@ def _closure_solutions(mech, values: dict, method: str, seed: int, n_starts: int
 def _closure_solve(mech, values: dict, method: str, seed: int, n_starts: int):
     if method == "homotopy":
         from .polynomial import homotopy_modes
-        found = homotopy_modes(mech, values, seed=seed, start="parameter", distinct="configuration")
-        cert = np.array(found.report.get("mode_certified", [False] * len(found)), dtype=bool)
-        report = {k: v for k, v in found.report.items() if k != "mode_certified"}
-    else:
-        found = assembly_modes(mech, values, method="multistart", distinct="configuration", n_starts=n_starts,
-                               seed=seed)
-        cert = np.zeros(len(found), dtype=bool)
-        report = dict(method="multistart", complete=False, n_starts=n_starts, real=len(found))
+        return _modes_q(mech, homotopy_modes(mech, values, seed=seed, start="parameter", distinct="configuration"))
+    found = assembly_modes(mech, values, method="multistart", distinct="configuration", n_starts=n_starts, seed=seed)
     q = np.stack([s.q_tree for s in found]) if len(found) else np.zeros((0, mech.compile().tree.nq))
-    return q, cert, report
+    return q, np.zeros(len(found), dtype=bool), dict(method="multistart", complete=False, n_starts=n_starts,
+                                                     real=len(found))
 
 
 def _wrap_into_limits(model: Model, q: np.ndarray) -> np.ndarray:
@@ -298,8 +297,41 @@ def closure_cut(model: Model, frame: str) -> str:
     return "joint" if [model.joint_type[i] for i in path if model.joint_type[i] != "fixed"][-1] == "R" else "weld"
 
 
+def _modes_q(mech, found):
+    """(q_tree (k, nq), certified (k,), report) of one HomotopyModes list."""
+    cert = np.array(found.report.get("mode_certified", [False] * len(found)), dtype=bool)
+    report = {k: v for k, v in found.report.items() if k != "mode_certified"}
+    q = np.stack([s.q_tree for s in found]) if len(found) else np.zeros((0, mech.compile().tree.nq))
+    return q, cert, report
+
+
+def _finish(model: Model, frame: str, mech, found, R_WG, p_WG, L: float, tol: float) -> IKSolutions:
+    """The IKSolutions of one target from the closure's solutions ``found`` = (q_tree, certified, report):
+    polished, read as the model's coordinates, FK-checked, deduplicated, sorted, split by the limits."""
+    q_tree, cert, report = found
+    q = np.zeros((0, model.nq))
+    if len(q_tree):
+        lm = mech.compile()
+        q_tree, _, _, _, _ = levenberg_marquardt(lm, q_tree, lm.passive, 1e-13, 8)
+        named = lm.joint_values(q_tree)                        # a cut last joint: from its frames
+        q = _wrap_into_limits(model, np.stack([np.asarray(named[n], float) for n in model.q_names], -1))
+    dp, dth, _ = _pose_errors(model, frame, q, R_WG, p_WG)
+    good = (dp <= tol * L) & (dth <= tol)
+    q, cert = q[good], cert[good]
+    keep = _distinct_rows(q, 1e-8)
+    q, cert = q[keep], cert[keep]
+    order = np.lexsort(np.round(q, 9).T[::-1]) if len(q) else np.zeros(0, int)
+    q, cert = q[order], cert[order]
+    lo, hi = np.asarray(model.q_limits, float).T
+    inside = np.all((q >= lo) & (q <= hi), axis=-1)
+    dp, dth, fm = _pose_errors(model, frame, q[inside], R_WG, p_WG)
+    report = dict(report, solutions=len(q), other_orientation=int((~good).sum()),
+                  outside_limits=int((~inside).sum()))
+    return IKSolutions(q[inside], q[~inside], dp, dth, cert[inside], fm, frame, float(L), report)
+
+
 def all_ik_solutions(model: Model, frame: str, R_WG, p_WG, L: float, *, method: str = "homotopy", seed: int = 0,
-                     n_starts: int = 400, tol: float = 1e-10) -> IKSolutions:
+                     n_starts: int = 400, tol: float = 1e-10):
     """Every joint vector q with the frame ``frame`` at (R_WG (3, 3), p_WG (3,)): the real solutions of the
     closure of :func:`ik_mechanism` (``method="homotopy"``: the parameter homotopy of
     :func:`linkwork.loops.polynomial.homotopy_modes`, complete with probability one when the report says
@@ -311,29 +343,24 @@ def all_ik_solutions(model: Model, frame: str, R_WG, p_WG, L: float, *, method: 
     wrapped (:class:`IKSolutions`), deduplicated, split by the joint limits and sorted.  L is the arm's
     length scale (:func:`linkwork.loops.ik.length_scale`; the caller passes it).  Called by
     ``lw.inverse_kinematics(..., all_solutions=True)``, which checks the target first.
+
+    A batch of K targets, R_WG (K, 3, 3) and p_WG (K, 3), gives a list of K IKSolutions; with the homotopy
+    all K × S paths are tracked in one batch (:func:`linkwork.loops.polynomial.homotopy_modes_batch`).
     """
     if method not in IK_METHODS:
         raise InputError(f"all inverse-kinematics solutions: method must be one of {IK_METHODS}, got {method!r}")
     R_WG, p_WG = np.asarray(R_WG, float), np.asarray(p_WG, float)
     mech = ik_mechanism(model, frame, cut=closure_cut(model, frame))
-    values = target_values(R_WG, p_WG)
-    q_tree, cert, report = _closure_solutions(mech, values, method, seed, n_starts)
-    q = np.zeros((0, model.nq))
-    if len(q_tree):
-        lm = mech.compile()
-        q_tree, _, _, _, _ = levenberg_marquardt(lm, q_tree, lm.passive, 1e-13, 8)
-        named = lm.joint_values(q_tree)                        # a cut last joint: from its frames
-        q = _wrap_into_limits(model, np.stack([np.asarray(named[n], float) for n in model.q_names], -1))
-    dp, dth, _ = _pose_errors(model, frame, q, R_WG, p_WG)
-    good = (dp <= tol * L) & (dth <= tol)
-    q, cert, dp, dth = q[good], cert[good], dp[good], dth[good]
-    keep = _distinct_rows(q, 1e-8)
-    q, cert = q[keep], cert[keep]
-    order = np.lexsort(np.round(q, 9).T[::-1]) if len(q) else np.zeros(0, int)
-    q, cert = q[order], cert[order]
-    lo, hi = np.asarray(model.q_limits, float).T
-    inside = np.all((q >= lo) & (q <= hi), axis=-1)
-    dp, dth, fm = _pose_errors(model, frame, q[inside], R_WG, p_WG)
-    report = dict(report, solutions=len(q), other_orientation=int((~good).sum()),
-                  outside_limits=int((~inside).sum()))
-    return IKSolutions(q[inside], q[~inside], dp, dth, cert[inside], fm, frame, float(L), report)
+    if p_WG.ndim == 1:
+        found = _closure_solutions(mech, target_values(R_WG, p_WG), method, seed, n_starts)
+        return _finish(model, frame, mech, found, R_WG, p_WG, L, tol)
+    if p_WG.ndim != 2 or R_WG.shape != p_WG.shape[:1] + (3, 3):
+        raise InputError(f"all_ik_solutions: one pose or a batch R (K, 3, 3), p (K, 3), got {R_WG.shape}, {p_WG.shape}")
+    values = [target_values(R, p) for R, p in zip(R_WG, p_WG)]
+    if method == "homotopy" and len(values):
+        from .polynomial import homotopy_modes_batch
+        columns = {k: np.array([v[k] for v in values]) for k in TARGET_COORDS}
+        found = [_modes_q(mech, f) for f in homotopy_modes_batch(mech, columns, seed=seed, distinct="configuration")]
+    else:
+        found = [_closure_solutions(mech, v, method, seed, n_starts) for v in values]
+    return [_finish(model, frame, mech, f, R, p, L, tol) for f, R, p in zip(found, R_WG, p_WG)]

@@ -389,14 +389,14 @@ def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_pat
         bad = [i for i, r in enumerate(results) if not r.complete]
         if not bad:
             break
-        for i, r in zip(bad, track_parameters(fam, st, V[bad], seed=seed + 7919 * k)):
+        for i, r in zip(bad, track_parameters(fam, st, V[bad], seed=seed + k)):
             if r.counts["failed"] + r.counts["path_jumps"] < results[i].counts["failed"] + results[i].counts["path_jumps"]:
                 results[i] = replace(r, counts=dict(r.counts, retries=k))
     return results, [ps.to_q(r.solutions[r.real], v) for r, v in zip(results, V)]
 
 
 #: how often homotopy_solve_batch re-tracks an instance whose paths did not all end cleanly
-RETRIES = 2
+RETRIES = 4
 
 
 class HomotopyModes(list):

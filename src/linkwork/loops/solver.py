@@ -43,7 +43,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConvergenceError, InputError
+from ..errors import ConvergenceError, InputError, ModelError
 from ..engines.driver import run_chunks
 from .errors import NoAssemblyError
 from .kernels import compiled_solve_block, prepare
@@ -436,7 +436,8 @@ class ModesReport:
     complex solutions, ``real``, ``singular``, ``path_jumps``, ``certified``) and ``mode_certified``
     (Smale's α-test per listed mode), ``start`` (the homotopy's start system: "total_degree" or
     "parameter") and ``start_set`` (for "parameter": how the start set was made, a dict of
-    :func:`linkwork.loops.polynomial.start_set_info`); fields that do not apply are None.
+    :func:`linkwork.loops.polynomial.start_set_info`); ``note``: why the default homotopy was not used;
+    fields that do not apply are None.
 
     >>> r = ModesReport("multistart", False, 2, "output", "rocker", n_starts=40, seed=0, converged=40)
     >>> r.summary()
@@ -464,11 +465,13 @@ class ModesReport:
     mode_certified: tuple | None = None
     start: str | None = None
     start_set: dict | None = None
+    note: str | None = None
 
     def summary(self) -> str:
         """One line: what was searched and what was found (never "all" for multistart)."""
         if self.method == "multistart":
-            return f"multistart: {self.n_starts} starts, {self.modes} distinct modes — may be incomplete"
+            return (f"multistart: {self.n_starts} starts, {self.modes} distinct modes — may be incomplete"
+                    + (f" ({self.note})" if self.note else ""))
         how = ""
         if self.start_set and self.start_set.get("method") == "monodromy":
             how = (f" (start set of {self.start_set['solutions']} {self.start_set['classes']} classes by monodromy, "
@@ -536,8 +539,8 @@ def _homotopy(mechanism, lm, actuated, seed, distinct):
     return out
 
 
-def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: int = 0,
-                   tol: float = 1e-12, max_iter: int = 80, method: str = "multistart",
+def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int | None = None, seed: int = 0,
+                   tol: float = 1e-12, max_iter: int = 80, method: str | None = None,
                    distinct: str = "output") -> list:
     """The real assembly modes found for one set of actuated values: an :class:`AssemblyModes` list of
     LoopSolution, with ``modes_report`` (a :class:`ModesReport`: how they were found, whether complete).
@@ -547,11 +550,15 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: i
     universal-joint flips (a leg turned by π about its axis) count once; ``"configuration"`` lists every
     variant with a distinct pose of any body.  Keys compare to 1e-6 of the length scale.
 
+    ``method``: by default ``"homotopy"`` — complete — unless ``n_starts`` is given (then
+    ``"multistart"``); a mechanism whose closure has no polynomial form (symbolic lengths, a joint that is
+    not polynomial in cos, sin and its displacement) gets multistart, and its report's ``note`` says why.
+
     ``method="homotopy"``: every mode by polynomial homotopy, with a report of how every path ended
-    (:func:`linkwork.loops.polynomial.homotopy_modes`; small systems only, see docs/homotopy.md); the
+    (:func:`linkwork.loops.polynomial.homotopy_modes`; large mechanisms by monodromy, docs/homotopy.md); the
     result also keeps its ``report`` dict.
 
-    ``method="multistart"``: ``n_starts`` seeded random passive starts are solved in one batch; converged
+    ``method="multistart"``: ``n_starts`` (default 200) seeded random passive starts are solved in one batch; converged
     ones are deduplicated, verified by residual, put in canonical coordinates (angles in (−π, π]) and
     sorted — the same seed gives the same list.  Never a proof that all were found: its report says
     ``complete=False``.  Raises :class:`NoAssemblyError` if no start closes the loops.
@@ -563,12 +570,23 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: i
     >>> modes.modes_report.complete, modes.modes_report.summary()
     (False, 'multistart: 20 starts, 2 distinct modes — may be incomplete')
     """
+    chosen = method is not None
+    method = method if chosen else ("multistart" if n_starts is not None else "homotopy")
+    n_starts = 200 if n_starts is None else int(n_starts)
     if method not in ("multistart", "homotopy"):
         raise InputError(f"assembly_modes: method must be 'multistart' or 'homotopy', got {method!r}")
     lm = resolve_actuated(mechanism, actuated)
     frame = _distinct_frame(lm, distinct)
+    note = None
+    if method == "homotopy" and not chosen and lm.tree.is_symbolic:
+        method, note = "multistart", "homotopy needs numeric lengths (this mechanism is symbolic)"
     if method == "homotopy":
-        return _homotopy(mechanism, lm, actuated, seed, distinct)
+        try:
+            return _homotopy(mechanism, lm, actuated, seed, distinct)
+        except ModelError as e:                 # no polynomial form: say so, and search by multistart
+            if chosen:
+                raise
+            note = f"no polynomial form of the closure ({e}); multistart used"
     qa = lm.actuated_values(actuated, "actuated")
     if qa.ndim != 1:
         raise InputError("assembly_modes takes one set of actuated values (scalars), not a batch")
@@ -586,5 +604,5 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int = 200, seed: i
     qm, r, it, ok, _ = levenberg_marquardt(lm, q[modes], lm.passive, tol, 5)      # polish and verify
     out = AssemblyModes(LoopSolution(lm, qm[k], r[k], it[k], ok[k]) for k in range(len(modes)) if ok[k])
     out.modes_report = ModesReport("multistart", False, len(out), distinct, frame, n_starts=n_starts,
-                                   seed=seed, converged=int(conv.sum()))
+                                   seed=seed, converged=int(conv.sum()), note=note)
     return out

@@ -318,7 +318,7 @@ def _delta_arm(m: Mechanism, k: int, base_radius: float, upper: float):
 
 
 def delta_robot(base_radius: float, platform_radius: float, upper: float, lower: float,
-                width: float | None = None, parallelograms: bool = False) -> Mechanism:
+                width: float | None = None, parallelograms: bool = True) -> Mechanism:
     """A delta robot (Clavel): three actuated arms ``theta1..theta3`` and parallelogram forearms.
 
     Arm i (φ_i = 0°, 120°, 240°) turns about the tangent of the base circle at
@@ -326,7 +326,7 @@ def delta_robot(base_radius: float, platform_radius: float, upper: float, lower:
     positive θ downward).  Each forearm is a parallelogram of two rods of length ``lower``
     from E_i ± (width/2) t̂_i to the platform at platform_radius r̂_i ± (width/2) t̂_i.
 
-    ``parallelograms=True`` — **the real robot**: the parallelograms keep the platform
+    ``parallelograms=True`` (the default) — **the real robot**: the parallelograms keep the platform
     level, so it only translates: it hangs from the ground by the virtual prismatic chain
     ``px``, ``py``, ``pz`` (R_WP = I always) and each forearm is one distance row, its
     midline |E_i − Q_i| = lower with Q_i = p + platform_radius r̂_i (under a pure translation
@@ -334,8 +334,7 @@ def delta_robot(base_radius: float, platform_radius: float, upper: float, lower:
     is on the three spheres |p − (E_i − platform_radius r̂_i)| = lower: two assemblies,
     platform below and above the arms.  Points ``E{i}a/b``, ``Q{i}a/b`` are the rods' ends.
 
-    ``parallelograms=False`` (the default, kept for the shipped file) — **the six-rod
-    model**: six SS rods (distance constraints ``rod{i}a``, ``rod{i}b``) and a platform on
+    ``parallelograms=False`` — **the six-rod model**: six SS rods (distance constraints ``rod{i}a``, ``rod{i}b``) and a platform on
     the virtual free chain ``px``, ``py``, ``pz``, ``rot`` (spherical).  At the level
     assemblies it moves as the real robot (3 DOF, R = I), but six distances do not force
     R = I: for the same θ it has further assemblies in which the platform is tilted (8 in
