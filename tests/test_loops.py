@@ -306,6 +306,8 @@ def test_tree_mechanisms_solve_move_and_count_without_constraints():
     r = lw.mobility(m)
     assert r.rank_mobility == 6 and r.grubler == 6 and r.rank == 0 and r.notes[0].startswith("a tree")
     assert len(lw.assembly_modes(m, q)) == 1
+    with pytest.raises(lw.InputError, match="no closure equation"):
+        lw.assembly_modes(m, q, method="homotopy")
 
 
 # ----------------------------------------------------------------------------- the package's new seams

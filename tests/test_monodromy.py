@@ -31,7 +31,8 @@ def dense_family(n, degree, seed):
     return ParameterFamily(E, coeffs, n), C0[:, const]
 
 
-@pytest.mark.parametrize("n, degree", [(2, 2), (2, 3), (3, 2)])
+@pytest.mark.parametrize("n, degree", [(2, 2), pytest.param(2, 3, marks=pytest.mark.slow),
+                                       pytest.param(3, 2, marks=pytest.mark.slow)])
 def test_dense_family_reaches_the_bezout_number_and_equals_total_degree(n, degree):
     fam, p = dense_family(n, degree, seed=n * 10 + degree)
     rng = np.random.default_rng(1)
@@ -45,6 +46,7 @@ def test_dense_family_reaches_the_bezout_number_and_equals_total_degree(n, degre
     assert res.history[-1] == degree ** n and res.paths > 0
 
 
+@pytest.mark.slow
 def test_classes_keep_one_solution_per_class():
     # x² − p₀ = 0, y² − p₁ = 0: 4 solutions; the key x² … y identifies ±x, so 2 classes (y = ±√p₁)
     E = np.array([[2, 0], [0, 2], [0, 0]])
@@ -64,6 +66,7 @@ def test_classes_keep_one_solution_per_class():
     assert len(full.solutions) == 4
 
 
+@pytest.mark.slow
 def test_start_set_tracks_to_a_real_instance_like_the_total_degree_homotopy():
     fam, p = dense_family(2, 3, seed=5)
     x0, p0 = seed_point(fam, np.array([0.2 + 0.1j, -0.3 + 0.5j]), p)

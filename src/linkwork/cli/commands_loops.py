@@ -3,8 +3,9 @@ motion), :func:`linkwork.assembly_modes`, laid out as documents.
 
 >>> import argparse
 >>> p = argparse.ArgumentParser(); configure_modes(p)
->>> p.parse_args(["four_bar", "--set", "theta2=1"]).starts
-200
+>>> a = p.parse_args(["four_bar", "--set", "theta2=1"])
+>>> a.method, a.starts                            # the homotopy unless --method multistart or --starts N
+(None, None)
 """
 
 from __future__ import annotations

@@ -454,6 +454,9 @@ def _compiled(mechanism, actuated):
     if not isinstance(actuated, Mapping):
         raise InputError(f"actuated must map joint names to values, got {type(actuated).__name__}")
     lm = mechanism.compile(tuple(actuated) if set(actuated) != set(mechanism.actuated) else None)
+    if not (lm.n_constraints and lm.passive):
+        raise InputError(f"{lm.mechanism.name!r} has no closure equation in a passive coordinate: its one "
+                         "configuration is given by the actuated values (lw.solve returns it)")
     return lm, cached_polynomial_system(lm)
 
 

@@ -580,6 +580,8 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int | None = None,
     note = None
     if method == "homotopy" and not chosen and lm.tree.is_symbolic:
         method, note = "multistart", "homotopy needs numeric lengths (this mechanism is symbolic)"
+    if method == "homotopy" and not chosen and not (lm.n_constraints and lm.passive):
+        method, note = "multistart", "no closure equation in a passive coordinate: one configuration"
     if method == "homotopy":
         try:
             return _homotopy(mechanism, lm, actuated, seed, distinct)
