@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import InputError
 from .errors import SingularityWarning
 from .loopmodel import LoopModel
+from .options import check_options
 from .results import LoopSolution
 from .scaling import from_unit, to_unit, unit_model
 from .solver import complete_guess, levenberg_marquardt, resolve_actuated
@@ -172,6 +173,7 @@ def follow(mechanism, path: Mapping, guess=None, *, tol: float = 1e-12, sing_tol
     >>> sol.stopped_at, sol.q["s"][[0, -1]].round(12).tolist()
     (None, [4.0, 2.0])
     """
+    check_options("follow", tol=tol, sing_tol=sing_tol, jump=jump)
     lm = resolve_actuated(mechanism, path)
     qa = lm.actuated_values(path, "path")
     if qa.ndim != 2:

@@ -41,6 +41,7 @@ import numpy as np
 from ..errors import ConvergenceError, InputError
 from .continuation import MAX_HALVINGS, RHO
 from .loopmodel import LoopModel
+from .options import check_options
 from .results import LoopSolution
 from .scaling import from_unit, to_unit, unit_model
 from .solver import complete_guess, levenberg_marquardt, resolve_actuated, solve
@@ -292,6 +293,7 @@ def solve_grid(mechanism, grid: Mapping, guess=None, *, seed=None, label_others:
     >>> sol.grid_shape, int(sol.converged.sum()), bool(np.abs(sol.q_tree).max() <= np.pi)
     ((3, 3), 9, True)
     """
+    check_options("solve_grid", tol=tol, sing_tol=sing_tol, max_halvings=max_halvings)
     lm = resolve_actuated(mechanism, grid)
     if set(grid) != set(lm.actuated_names):
         raise InputError(f"solve_grid needs a value or an axis for every actuated input {lm.actuated_names}")

@@ -386,7 +386,7 @@ class LoopModel:
         if missing or extra:
             raise InputError(f"{what}: the actuated joints are {list(self.actuated_names)}; "
                              f"missing {missing}, not actuated {extra}")
-        vals = [np.asarray(values[k], dtype=float) for k in self.actuated_names]
+        vals = [_numbers(values[k], f"{what}: value of {k!r}") for k in self.actuated_names]
         for k, v in zip(self.actuated_names, vals):
             if not np.all(np.isfinite(v)):
                 raise InputError(f"{what}: value of {k!r} contains NaN or infinite values")
@@ -506,6 +506,18 @@ def output_frame(lm: LoopModel) -> str | None:
         if name is not None and name in frames:
             return name
     return None
+
+
+def _numbers(v, what: str) -> np.ndarray:
+    """v as a float array, or InputError naming ``what`` (a string, None, a complex number, …)."""
+    a = np.asarray(v)
+    if a.dtype.kind not in "biuf" and not (a.dtype == object and all(isinstance(x, (int, float, np.number))
+                                                                       and not isinstance(x, complex) for x in a.flat)):
+        raise InputError(f"{what} must be real numbers, got {v!r}"[:300])
+    try:
+        return np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be real numbers, got {v!r}"[:300]) from None
 
 
 def known_inputs_text(mech) -> str:

@@ -42,6 +42,7 @@ from ..homotopy.parameter import (ParameterFamily, build_start_set, cached_start
                                  track_parameters)
 from .errors import NoAssemblyError
 from .loopmodel import LoopModel, output_frame
+from .options import check_options
 from .results import LoopSolution
 
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
@@ -478,6 +479,7 @@ def homotopy_modes(mechanism, actuated: Mapping, *, seed: int = 0, start: str = 
     ([-2.0, 4.0], True, [True, True])
     """
     lm, ps = _compiled(mechanism, actuated)
+    check_options("homotopy_modes", seed=seed)
     if distinct not in CLASSES:
         raise InputError(f"homotopy_modes: distinct must be one of {CLASSES}, got {distinct!r}")
     start = resolve_start(ps, start)

@@ -48,6 +48,7 @@ from ..engines.driver import run_chunks
 from .errors import NoAssemblyError
 from .kernels import compiled_solve_block, prepare
 from .loopmodel import LoopModel, known_inputs_text, output_frame, use_compiled
+from .options import check_options
 from .mechanism import Mechanism, MechanismSpec
 from .results import LoopSolution
 from .scaling import from_unit, to_unit, unit_model
@@ -332,6 +333,7 @@ def solve(mechanism, actuated: Mapping, guess=None, *, tol: float = 1e-12, max_i
     >>> sol.q["s"].round(9).tolist()                                     # r cos θ + √(l² − r² sin² θ)
     [4.0, 2.828427125]
     """
+    check_options("solve", tol=tol, max_iter=max_iter)
     lm = resolve_actuated(mechanism, actuated)
     qa = lm.actuated_values(actuated, "actuated")
     g = lm.guess_vector(guess)
@@ -570,6 +572,7 @@ def assembly_modes(mechanism, actuated: Mapping, *, n_starts: int | None = None,
     >>> modes.modes_report.complete, modes.modes_report.summary()
     (False, 'multistart: 20 starts, 2 distinct modes — may be incomplete')
     """
+    check_options("assembly_modes", n_starts=n_starts, seed=seed, tol=tol, max_iter=max_iter)
     chosen = method is not None
     method = method if chosen else ("multistart" if n_starts is not None else "homotopy")
     n_starts = 200 if n_starts is None else int(n_starts)
