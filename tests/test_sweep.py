@@ -449,3 +449,26 @@ def test_cli_out_dir_chunk_and_errors(tmp_path, capsys, monkeypatch):
         assert err.count("\n") == 1 and words in err, err
     assert main(["sweep", "four_bar", "--range", "theta2=0:1:3", "--out-dir", "fb"]) == 2
     assert "follows one assembly mode" in capsys.readouterr().err
+
+
+def test_overwrite_removes_the_old_sweep_and_the_cli_asks_for_it(tmp_path):
+    import subprocess
+    import sys
+    d = tmp_path / "s"
+    q = np.random.default_rng(2).uniform(-1, 1, (20, 6))
+    sweep(UR5, q, qd=np.ones(6), out_dir=d, progress=False)
+    old = {p.name for p in d.iterdir()}
+    assert {"manifest.json", "q.npy"} <= old and len(old) > 4
+    sweep(UR5, q[:5], outputs=["q"], out_dir=d, overwrite=True, progress=False)
+    assert {p.name for p in d.iterdir()} == {"manifest.json", "q.npy"}          # nothing of the old one left
+    (d / "notes.txt").write_text("mine")                                       # not the sweep's: kept
+    sweep(UR5, q[:5], outputs=["q"], out_dir=d, overwrite=True, progress=False)
+    assert (d / "notes.txt").read_text() == "mine"
+    cmd = [sys.executable, "-m", "linkwork", "sweep", "ur5", "--range", "q2=0:1:4", "q3=0:1:3", "--out-dir", str(d),
+           "--quiet"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 2 and "already holds a sweep" in r.stderr and "--overwrite" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    r = subprocess.run(cmd + ["--overwrite"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert load_sweep(d).n == 12 and (d / "notes.txt").exists()

@@ -47,6 +47,8 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out-dir", metavar="DIR", dest="out_dir",
                    help="also (or instead) write every column group as a .npy file with a manifest.json, chunk "
                         "by chunk (docs/sweep.md)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the sweep already in --out-dir (its files are removed first); without it, refused")
     p.add_argument("--chunk", type=int, metavar="N",
                    help="samples per chunk: the unit of work, memory and progress (default: about 1/50 of the "
                         "sweep, at most 32768 for trees and 1024 for closed loops)")
@@ -211,7 +213,7 @@ def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
     prog = report.Progress(N, enabled=not args.quiet, label=f"{PROG} sweep ")
     res = sweep(ctx.mech if ctx.mech is not None else ctx.tree, spec, qd=qd, outputs=fields, chunk=chunk,
                 scheduler=args.scheduler, n_workers=args.workers or 2, out_dir=args.out_dir, progress=prog,
-                guess=start, warm_start=False, overwrite=True, engine=args.engine)
+                guess=start, warm_start=False, overwrite=args.overwrite, engine=args.engine)
     header = _header(ctx, outputs, qd is not None)
 
     def rows():

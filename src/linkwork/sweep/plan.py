@@ -30,7 +30,7 @@ from ..mobility import rank_mobility
 from ..model import Model
 from .fields import plan_fields
 from .inputs import Grid, parse_inputs, parse_rates
-from .store import MANIFEST
+from .store import MANIFEST, remove_sweep
 
 __all__ = ["CHUNK_TREE", "CHUNK_LOOP", "RETRIES", "FAST_MIN", "ChunkPlan", "Job", "Plan", "make_plan"]
 
@@ -164,8 +164,11 @@ def _out_dir(out_dir, overwrite: bool) -> Path | None:
     if out_dir is None:
         return None
     d = Path(out_dir)
-    if (d / MANIFEST).exists() and not overwrite:
-        raise InputError(f"{d} already holds a sweep ({MANIFEST}); pass overwrite=True to replace it")
+    if (d / MANIFEST).exists():
+        if not overwrite:
+            raise InputError(f"{d} already holds a sweep ({MANIFEST}); pass overwrite=True (on the command line "
+                             "--overwrite) to replace it")
+        remove_sweep(d)                         # the old sweep's files go with it, not left beside the new one
     return d
 
 

@@ -25,7 +25,7 @@ from ..errors import InputError
 from ..report import package_version
 from .fields import file_names
 
-__all__ = ["SweepResult", "load_sweep", "MANIFEST", "FORMAT", "FORMAT_VERSION", "preallocate", "write_chunk",
+__all__ = ["SweepResult", "load_sweep", "remove_sweep", "MANIFEST", "FORMAT", "FORMAT_VERSION", "preallocate", "write_chunk",
            "manifest", "manifest_text", "write_json"]
 
 #: the name of the manifest in an ``out_dir``, and its format tag
@@ -107,6 +107,27 @@ def load_sweep(out_dir) -> SweepResult:
                        {k: f["description"] for k, f in man["fields"].items()},
                        tuple((c["start"], c["stop"]) for c in man["chunks"]), man.get("n_failed", 0), d, man,
                        man.get("elapsed_s", 0.0))
+
+
+def remove_sweep(d: Path) -> list:
+    """Delete the sweep written in ``d`` — the ``.npy`` files its manifest names (plain file names in ``d``
+    only: nothing outside it, nothing the manifest did not write) and the manifest — and return the names
+    removed.  A manifest that cannot be read is removed alone (its files are unknown)."""
+    man_path = d / MANIFEST
+    try:
+        man = json.loads(man_path.read_text(encoding="utf-8"))
+        files = [f.get("file") for f in man.get("fields", {}).values()] if isinstance(man, dict) else []
+    except (OSError, ValueError, AttributeError):
+        files = []
+    removed = []
+    for name in files:
+        if isinstance(name, str) and name.endswith(".npy") and Path(name).name == name and (d / name).is_file():
+            (d / name).unlink()
+            removed.append(name)
+    if man_path.exists():
+        man_path.unlink()
+        removed.append(MANIFEST)
+    return removed
 
 
 def preallocate(d: Path, fields, n: int) -> None:
