@@ -9,6 +9,10 @@ implementation of the algorithms.
 (5, 3)
 """
 
+from . import numba_cache
+
+numba_cache.install()       # before any kernel is decorated: our Numba cache files are authenticated
+
 from . import (backend, codegen, compiled, engines, fast, framemotion, interop, io, joints, loops, mechanisms, mobility,
                notebook, platform, plot, reduction, se3, so3, symbolic, testing)
 from .dh import from_dh

@@ -36,6 +36,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,7 @@ import sympy
 
 from ..kinematics import kinematics
 from ..model import Model
+from ..numba_cache import install as install_cache_root
 from ..printers import RESERVED, MathCode, fresh
 from ..symbolic import joint_symbols
 from .programs import snapped_model, straight_line
@@ -65,18 +67,33 @@ _OPTS = "cache=True, nogil=True, boundscheck=False, error_model='numpy'"
 
 
 def cache_dir() -> Path | None:
-    """Where generated kernels are written: ``$LINKWORK_CACHE_DIR``, else ``~/.cache/linkwork/compiled``.
+    """Where generated kernels are written: ``$LINKWORK_CACHE_DIR``, else ``~/.cache/linkwork/compiled``
+    (made with mode 0700).
 
-    None (no on-disk cache: every process compiles) when it cannot be created or written."""
+    None (no on-disk cache: every process compiles) when it cannot be created or written, or when it is not
+    private to the user — owned by another user, or writable by group or others (one warning): a directory
+    others can write is not where code we run may be kept.  Its Numba cache files are authenticated
+    (:mod:`linkwork.numba_cache`)."""
     base = os.environ.get("LINKWORK_CACHE_DIR")
     path = Path(base) if base else Path(os.path.expanduser("~")) / ".cache" / "linkwork" / "compiled"
     try:
-        path.mkdir(parents=True, exist_ok=True)
+        path.mkdir(parents=True, exist_ok=True, mode=0o700)
         if not os.access(path, os.W_OK):
             return None
+        st = path.stat()
     except OSError:
         return None
+    if st.st_mode & 0o022 or (hasattr(os, "getuid") and st.st_uid != os.getuid()):
+        if str(path) not in _UNSAFE:
+            _UNSAFE.add(str(path))
+            warnings.warn(f"linkwork: not using the kernel cache {path}: it is writable by others or not yours "
+                          f"(mode {st.st_mode & 0o777:o}); kernels are compiled in memory", stacklevel=2)
+        return None
+    install_cache_root(path)
     return path
+
+
+_UNSAFE: set = set()
 
 
 # ------------------------------------------------------------------ the program

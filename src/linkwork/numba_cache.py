@@ -1,0 +1,177 @@
+"""Numba's on-disk cache, for linkwork's kernels only, authenticated: a file we did not write is not loaded.
+
+Numba caches a compiled function as pickles (``.nbi`` index, ``.nbc`` data) beside its source and loads them
+with ``pickle.loads`` — so a file planted in the cache directory would run code in the next process, and
+one corrupted file (truncated, garbage) made every later process fail (``UnpicklingError``, ``EOFError``).
+:func:`install` replaces Numba's cache-file class by :class:`AuthenticatedCacheFile`, which, for cache files
+under linkwork's own directories (the package, and :func:`linkwork.engines.generated_source.cache_dir`):
+
+    on save:  the file's bytes B are written as Numba does, then ``<file>.hmac`` = HMAC-SHA256(key, name ‖ B);
+    on load:  B is read and its HMAC compared (``hmac.compare_digest``) *before* anything is unpickled; a
+              missing tag (a file we never signed) is a quiet cache miss; a wrong or unreadable tag, or bytes
+              that do not unpickle, a miss with one warning line — Numba then compiles again and overwrites
+              the entry.
+
+The key is 32 random bytes in ``~/.config/linkwork/cache.key`` (``$LINKWORK_KEY_FILE``), made on first use with
+mode 0600, outside every cache directory; where it cannot be read or made, a per-process key is used (nothing
+on disk is then trusted: every process compiles).  Cache files of other libraries are left to Numba.
+
+>>> tag(b"k" * 32, "f.nbi", b"data") == tag(b"k" * 32, "f.nbi", b"data"), tag(b"k" * 32, "f.nbi", b"datb")[:8] != ""
+(True, True)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import os
+import pickle
+import secrets
+import warnings
+from pathlib import Path
+
+from numba.core import caching
+
+__all__ = ["install", "tag", "cache_key", "AuthenticatedCacheFile", "TRUSTED_ROOTS"]
+
+#: directories whose Numba cache files are authenticated (the package; the kernel cache is added by install)
+TRUSTED_ROOTS: list = [str(Path(__file__).resolve().parent)]
+
+_KEY: list = []
+_WARNED: set = set()
+
+
+def tag(key: bytes, name: str, data: bytes) -> str:
+    """HMAC-SHA256 (hex) of a cache file's name and bytes."""
+    return hmac.new(key, name.encode() + b"\0" + data, hashlib.sha256).hexdigest()
+
+
+def cache_key() -> bytes:
+    """The per-user key (see the module), made once; a per-process key where none can be kept."""
+    if _KEY:
+        return _KEY[0]
+    path = Path(os.environ.get("LINKWORK_KEY_FILE") or Path.home() / ".config" / "linkwork" / "cache.key")
+    key = None
+    try:
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "wb") as f:
+                f.write(secrets.token_bytes(32))
+        st = path.stat()
+        if st.st_mode & 0o077 == 0 and (not hasattr(os, "getuid") or st.st_uid == os.getuid()):
+            key = path.read_bytes()
+    except OSError:
+        key = None
+    if not key or len(key) < 32:
+        key = secrets.token_bytes(32)
+    _KEY.append(key)
+    return key
+
+
+def _ours(path: str) -> bool:
+    p = os.path.realpath(path)
+    return any(p == r or p.startswith(r + os.sep) for r in TRUSTED_ROOTS)
+
+
+def _miss(path: str, why: str) -> None:
+    if path not in _WARNED:
+        _WARNED.add(path)
+        warnings.warn(f"linkwork: ignored the compiled-kernel cache file {os.path.basename(path)} ({why}); "
+                      "compiling again", stacklevel=4)
+
+
+class AuthenticatedCacheFile(caching.IndexDataCacheFile):
+    """Numba's IndexDataCacheFile with an HMAC tag beside every file under TRUSTED_ROOTS (see the module)."""
+
+    def _read(self, path: str):
+        """The file's bytes if its tag is right, else None (after a warning)."""
+        try:
+            with open(path, "rb") as f:
+                data = f.read()
+        except FileNotFoundError:
+            raise
+        except OSError as e:
+            _miss(path, type(e).__name__)
+            return None
+        try:
+            want = Path(path + ".hmac").read_text(encoding="ascii").strip()
+        except FileNotFoundError:
+            return None                 # never signed (another version wrote it, or someone planted it): a quiet miss
+        except (OSError, UnicodeDecodeError):
+            _miss(path, "unreadable authentication tag")
+            return None
+        if not hmac.compare_digest(want, tag(cache_key(), os.path.basename(path), data)):
+            _miss(path, "authentication tag does not match")
+            return None
+        return data
+
+    def _sign(self, path: str) -> None:
+        try:
+            data = Path(path).read_bytes()
+            tmp = f"{path}.hmac.tmp.{secrets.token_hex(8)}"
+            Path(tmp).write_text(tag(cache_key(), os.path.basename(path), data), encoding="ascii")
+            os.replace(tmp, path + ".hmac")
+        except OSError:
+            pass
+
+    def _load_index(self):
+        if not _ours(self._index_path):
+            return super()._load_index()
+        try:
+            data = self._read(self._index_path)
+        except FileNotFoundError:
+            return {}
+        if data is None:
+            return {}
+        try:
+            version, rest = _split_pickle(data)
+            if version != self._version:
+                return {}
+            stamp, overloads = pickle.loads(rest)
+        except Exception as e:                                   # authenticated but unreadable: a miss
+            _miss(self._index_path, type(e).__name__)
+            return {}
+        return overloads if stamp == self._source_stamp else {}
+
+    def _save_index(self, overloads):
+        super()._save_index(overloads)
+        if _ours(self._index_path):
+            self._sign(self._index_path)
+
+    def _load_data(self, name):
+        path = self._data_path(name)
+        if not _ours(path):
+            return super()._load_data(name)
+        data = self._read(path)
+        if data is None:
+            raise OSError("unauthenticated cache data")           # Numba's load() treats OSError as a miss
+        try:
+            return pickle.loads(data)
+        except Exception as e:
+            _miss(path, type(e).__name__)
+            raise OSError("unreadable cache data") from None
+
+    def _save_data(self, name, data):
+        super()._save_data(name, data)
+        path = self._data_path(name)
+        if _ours(path):
+            self._sign(path)
+
+
+def _split_pickle(data: bytes):
+    """(the first pickled object, the bytes after it) of ``data``, as Numba's index file holds them."""
+    import io
+    f = io.BytesIO(data)
+    first = pickle.load(f)
+    return first, f.read()
+
+
+def install(extra_root=None) -> None:
+    """Use :class:`AuthenticatedCacheFile` for every Numba cache made from now on; ``extra_root``: one more
+    directory whose cache files are ours (the kernel cache directory)."""
+    if extra_root is not None:
+        r = os.path.realpath(str(extra_root))
+        if r not in TRUSTED_ROOTS:
+            TRUSTED_ROOTS.append(r)
+    caching.IndexDataCacheFile = AuthenticatedCacheFile
