@@ -472,3 +472,32 @@ def test_overwrite_removes_the_old_sweep_and_the_cli_asks_for_it(tmp_path):
     r = subprocess.run(cmd + ["--overwrite"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert load_sweep(d).n == 12 and (d / "notes.txt").exists()
+
+
+@pytest.mark.parametrize("bad", ["nope", "tcp://", "inproc://x", "http://127.0.0.1:9", "tcp://host:0",
+                                 "tcp://host:70000", "host:", ":8786", "tcp://a b:1"])
+def test_malformed_scheduler_addresses_are_refused_before_dask(bad):
+    import time
+    t0 = time.perf_counter()
+    with pytest.raises(InputError, match="not 'local' or an address"):
+        sweep(UR5, np.zeros((3, 6)), scheduler=bad, progress=False)
+    assert time.perf_counter() - t0 < 5
+
+
+def test_well_formed_addresses_pass_the_check():
+    from linkwork.sweep.plan import check_scheduler
+    for ok in ("local", "tcp://127.0.0.1:8786", "tls://sched.example.org:8786", "10.0.0.2:8786", "tcp://[::1]:8786"):
+        check_scheduler(ok)
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_does_not_answer_is_one_clear_error():
+    import socket
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))                      # a port nobody listens on (bound, not listening)
+    port = s.getsockname()[1]
+    try:
+        with pytest.raises(InputError, match="no Dask scheduler answered"):
+            sweep(UR5, np.zeros((3, 6)), scheduler=f"tcp://127.0.0.1:{port}", progress=False)
+    finally:
+        s.close()

@@ -17,6 +17,7 @@ Dask task); each chunk is a :class:`Job`.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Mapping
@@ -172,6 +173,28 @@ def _out_dir(out_dir, overwrite: bool) -> Path | None:
     return d
 
 
+#: a scheduler address: [tcp:// | tls://] host : port (host a name, an IPv4 address or [an IPv6 address])
+ADDRESS = re.compile(r"^(?:(?:tcp|tls)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]{0,251}[A-Za-z0-9])?)"
+                     r":(\d{1,5})$")
+
+
+def check_scheduler(scheduler) -> None:
+    """InputError unless ``scheduler`` is None, "local", a well-formed address (``tcp://host:8786``,
+    ``tls://…``, ``host:port``, port 1–65535) or a Dask object — checked before Dask is touched.
+
+    >>> check_scheduler("tcp://127.0.0.1:8786"); check_scheduler("local")
+    >>> check_scheduler("nope")
+    Traceback (most recent call last):
+    ...
+    linkwork.errors.InputError: scheduler 'nope' is not 'local' or an address such as tcp://host:8786
+    """
+    if scheduler is None or not isinstance(scheduler, str) or scheduler == "local":
+        return
+    m = ADDRESS.match(scheduler)
+    if not m or not 1 <= int(m.group(1)) <= 65535:
+        raise InputError(f"scheduler {scheduler[:80]!r} is not 'local' or an address such as tcp://host:8786")
+
+
 def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, chunk: int | None = None,
               scheduler=None, n_workers: int = 2, out_dir=None, guess=None, warm_start: bool = True,
               tol: float = 1e-12, max_iter: int = 60, engine: str = "auto", threads: int | None = None,
@@ -180,6 +203,7 @@ def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, c
 
     Nothing is computed or written here; errors are :class:`~linkwork.errors.InputError`.
     """
+    check_scheduler(scheduler)
     kind, tree, mech = _system(system)
     lm = None
     if kind == "tree":

@@ -115,6 +115,10 @@ def _distributed():
     return distributed
 
 
+#: seconds to wait for a scheduler address to answer
+CONNECT_TIMEOUT_S = 10
+
+
 @contextmanager
 def _client(scheduler, n_workers: int):
     """(client or None, a description): in-process, a local cluster (closed after), or the caller's scheduler."""
@@ -134,7 +138,12 @@ def _client(scheduler, n_workers: int):
             yield client, f"a local Dask cluster of {n_workers} worker process{'es' if n_workers > 1 else ''}"
         return
     if isinstance(scheduler, str):
-        with dist.Client(scheduler, set_as_default=False) as client:     # our connection only: the cluster stays
+        try:
+            client = dist.Client(scheduler, set_as_default=False, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError) as e:
+            raise InputError(f"no Dask scheduler answered at {scheduler} within {CONNECT_TIMEOUT_S} s "
+                             f"({type(e).__name__})") from None
+        with client:                                                     # our connection only: the cluster stays
             yield client, f"the Dask scheduler at {scheduler}"
         return
     if hasattr(scheduler, "scheduler_address"):
