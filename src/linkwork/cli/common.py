@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 from ..errors import InputError, LinkworkError
-from ..io.expressions import evaluate
+from ..io.expressions import decimal, evaluate
 from ..report import supports_unicode, to_json
 
 __all__ = ["PROG", "EXIT_ERROR", "MINUS", "UsageError", "Parser", "number", "float_arg", "values", "print_text",
@@ -50,7 +50,7 @@ def number(text: str, what: str) -> float:
     if t.startswith(MINUS):
         t = "-" + t[1:]
     try:
-        v = float(t)
+        v = decimal(t)
     except ValueError:
         pass
     else:
@@ -66,8 +66,12 @@ def number(text: str, what: str) -> float:
 
 
 def float_arg(text: str) -> float:
-    """argparse type: a float, accepting the '−' that carries a leading minus."""
-    return float(text.replace(MINUS, "-", 1) if text.startswith(MINUS) else text)
+    """argparse type: a decimal number (ASCII digits only: not "1_0" or "１"), accepting the '−' that carries
+    a leading minus; nan and inf are read (the command then says the value is not finite)."""
+    t = text.replace(MINUS, "-", 1) if text.startswith(MINUS) else text
+    if t.strip().strip("+-").lower() in ("nan", "inf", "infinity"):
+        return float(t)                   # read, so that the command can say which value is not finite
+    return decimal(t)
 
 
 float_arg.__name__ = "float"          # argparse names the type in its message: "invalid float value: 'x'"
@@ -187,7 +191,7 @@ def read_csv(path: str, names: Sequence[str], kinds: Mapping[str, str], deg: boo
             raise InputError(f"{path}, line {k}: {len(r)} values for {len(header)} columns")
         for h, v in zip(header, r):
             try:
-                x = float(v)
+                x = decimal(v)
             except ValueError:
                 raise InputError(f"{path}, line {k}, column {h}: {v!r} is not a number") from None
             if not math.isfinite(x):

@@ -29,15 +29,34 @@ from typing import Callable, Mapping
 
 from ..errors import ModelError
 
-__all__ = ["ExpressionError", "evaluate", "resolve", "FUNCTIONS"]
+__all__ = ["ExpressionError", "evaluate", "resolve", "FUNCTIONS", "DECIMAL", "decimal"]
 
 FUNCTIONS: dict[str, Callable[[float], float]] = {
     "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin,
     "acos": math.acos, "atan": math.atan, "exp": math.exp, "log": math.log, "abs": abs,
 }
 CONSTANTS = {"pi": math.pi}
-_TOKEN = re.compile(r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<name>[A-Za-z][A-Za-z0-9_]*)"
-                    r"|(?P<op>[-+*/^()]))")
+_TOKEN = re.compile(r"[ \t]*(?:(?P<num>(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)"
+                    r"|(?P<name>[A-Za-z][A-Za-z0-9_]*)|(?P<op>[-+*/^()]))", re.ASCII)
+#: a decimal literal, ASCII only: no "1_0", no Arabic-Indic or full-width digits, no inf or nan
+DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+
+
+def decimal(text: str) -> float:
+    """The value of a decimal literal (``DECIMAL``, blanks around it allowed); ValueError otherwise — where
+    Python's ``float`` would also take ``"1_0"`` (10.0), ``"١٢"`` or ``"１２"`` (12.0) and ``"inf"``.
+
+    >>> decimal(" -1.5e-3 "), decimal(".5")
+    (-0.0015, 0.5)
+    >>> decimal("1_0")
+    Traceback (most recent call last):
+    ...
+    ValueError: not a decimal number: '1_0'
+    """
+    t = text.strip(" \t\r\n") if isinstance(text, str) else text
+    if not isinstance(t, str) or not DECIMAL.fullmatch(t):
+        raise ValueError(f"not a decimal number: {text!r}"[:200])
+    return float(t)
 _MAX_LEN = 1000
 
 

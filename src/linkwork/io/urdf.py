@@ -13,7 +13,7 @@ root link (no parent joint)    body 1, on a fixed identity joint to the ground (
 ``<joint type="prismatic">``   ``"P"`` joint, limits from ``<limit lower upper>``
 ``<joint type="fixed">``       ``"fixed"`` joint
 ``<origin xyz rpy>``           joint frame placement T_PJ: p_PJ = xyz, R_PJ = R_z(y)·R_y(p)·R_x(r)
-``<axis xyz>``                 unit joint axis in J (default 1 0 0, normalized; zero is an error)
+``<axis xyz>``                 unit joint axis in J (no <axis>: 1 0 0; <axis> without xyz or a zero axis is an error)
 joint ``name``                 the joint coordinate's name in ``model.q_names``
 child link frame               the joint frame after the motion (no post placement, T_MB = I)
 =============================  ==============================================================
@@ -73,6 +73,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..joints import JOINTS, URDF_JOINT_TYPES
+from .expressions import decimal
 from ..model import Model, ModelBuilder
 
 __all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES"]
@@ -175,8 +176,10 @@ def _numbers(doc: _Doc, el, key: str, n: int, default, owner) -> np.ndarray:
     if text is None:
         return np.array(default, dtype=float)
     parts = text.split()
+    if any(t.strip("+-").lower() in ("nan", "inf", "infinity") for t in parts):
+        raise doc.error(el, f"attribute {key}={text!r} has non-finite values", owner)
     try:
-        vals = [float(t) for t in parts]
+        vals = [decimal(t) for t in parts]
     except ValueError:
         vals = None
     if vals is None or len(vals) != n:
@@ -190,8 +193,10 @@ def _number(doc: _Doc, el, key: str, default: float, owner) -> float:
     text = el.get(key)
     if text is None:
         return default
+    if text.strip().strip("+-").lower() in ("nan", "inf", "infinity"):
+        raise doc.error(el, f"attribute {key}={text!r} is not finite", owner)
     try:
-        val = float(text)
+        val = decimal(text)
     except ValueError:
         raise doc.error(el, f"attribute {key}={text!r} is not a number", owner) from None
     if not np.isfinite(val):
@@ -365,6 +370,8 @@ def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str) 
         kw = {}
         if JOINTS[jt].dof:
             ax_el = _one(doc, el, "axis", required=False)
+            if ax_el is not None and ax_el.get("xyz") is None:
+                raise doc.error(ax_el, "<axis> needs its xyz attribute (three numbers)", el)
             axis = np.array([1.0, 0.0, 0.0]) if ax_el is None else _numbers(doc, ax_el, "xyz", 3, (1, 0, 0), el)
             norm = float(np.linalg.norm(axis))
             if norm < 1e-12:
