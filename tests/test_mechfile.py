@@ -563,7 +563,7 @@ xyz = [0, 1, 0]
     (dict(extra="[parameters]\nsqrt = 2"), r"parameters\.sqrt: parameter name 'sqrt' is reserved"),
     (dict(extra='[parameters]\n"a b" = 2'), r'parameters\."a b": parameter name \'a b\' is not a plain identifier'),
     (dict(extra='[parameters]\nx = "("'), r"parameters\.x: expected a number, a name or '\(' but found the end"),
-    (dict(extra='[parameters]\nx = "' + "(" * 400 + "1" + ")" * 400 + '"'), r"nests its parentheses too deeply"),
+    (dict(extra='[parameters]\nx = "' + "(" * 400 + "1" + ")" * 400 + '"'), r"nests parentheses, function calls, signs or powers more than 64 deep"),
     (dict(extra='[parameters]\nx = true'), r"parameters\.x: expected a number or an expression, got a boolean"),
     (dict(extra='[parameters]\nx = "1/0"'), r"parameters\.x: division by zero"),
     (dict(extra='[parameters.x]\ny = 1'), r"line 21: parameters\.x: expected a number or an expression, got a table"),

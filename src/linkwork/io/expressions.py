@@ -58,6 +58,10 @@ def decimal(text: str) -> float:
         raise ValueError(f"not a decimal number: {text!r}"[:200])
     return float(t)
 _MAX_LEN = 1000
+#: the deepest nesting of parentheses, function calls, signs and powers an expression may have
+MAX_DEPTH = 64
+#: the longest chain of parameters defined in terms of one another
+MAX_CHAIN = 64
 
 
 class ExpressionError(ModelError):
@@ -74,6 +78,7 @@ class _Parser:
         self.lookup = lookup
         self.tokens = self._tokenize(text)
         self.i = 0
+        self.depth = 0
 
     def _tokenize(self, text):
         toks, pos = [], 0
@@ -127,10 +132,22 @@ class _Parser:
             v = v * r if op == "*" else v / r
         return v
 
+    def nest(self, parse):
+        """parse() one level deeper: more than MAX_DEPTH nested parentheses, calls, signs or powers is an error
+        (not Python's RecursionError)."""
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise ExpressionError(f"{self.text[:60]!r}{'…' if len(self.text) > 60 else ''} nests parentheses, "
+                                  f"function calls, signs or powers more than {MAX_DEPTH} deep")
+        try:
+            return parse()
+        finally:
+            self.depth -= 1
+
     def unary(self):
         if self.peek()[1] in ("+", "-"):
             op = self.take()[1]
-            v = self.unary()
+            v = self.nest(self.unary)
             return -v if op == "-" else v
         return self.power()
 
@@ -138,7 +155,7 @@ class _Parser:
         base = self.atom()
         if self.peek()[1] == "^":
             self.take()
-            ex = self.unary()
+            ex = self.nest(self.unary)
             try:
                 out = base**ex
             except (OverflowError, ZeroDivisionError) as e:
@@ -153,13 +170,13 @@ class _Parser:
         if kind == "num":
             return float(val)
         if kind == "op" and val == "(":
-            v = self.expr()
+            v = self.nest(self.expr)
             self.take(")")
             return v
         if kind == "name":
             if val in FUNCTIONS:
                 self.take("(")
-                arg = self.expr()
+                arg = self.nest(self.expr)
                 self.take(")")
                 try:
                     return float(FUNCTIONS[val](arg))
@@ -210,6 +227,9 @@ def resolve(params: Mapping[str, object]) -> dict[str, float]:
         if n in stack:
             cycle = " -> ".join(stack[stack.index(n):] + [n])
             raise ExpressionError(f"parameter {n!r} is defined in terms of itself: {cycle}")
+        if len(stack) >= MAX_CHAIN:
+            raise ExpressionError(f"parameters refer to one another more than {MAX_CHAIN} deep "
+                                  f"({stack[0]!r} -> {stack[1]!r} -> … -> {n!r})")
         raw = params[n]
         stack.append(n)
         try:

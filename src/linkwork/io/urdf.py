@@ -126,6 +126,8 @@ def _parse_xml(data, source: str):
     except expat.ExpatError as e:
         raise ModelError(f"{source}, line {e.lineno}, column {e.offset}: malformed XML: "
                          f"{expat.ErrorString(e.code)}") from None
+    except (LookupError, ValueError) as e:                    # an unknown encoding="…" in the XML declaration
+        raise ModelError(f"{source}: cannot read the XML: {e}") from None
     return builder.close(), lines
 
 
@@ -226,11 +228,15 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error") 
         return parse_urdf(path_or_string, root=root, mimic=mimic)
     if not isinstance(path_or_string, (str, os.PathLike)):
         raise ModelError(f"load_urdf expects a file path or URDF text, got {type(path_or_string).__name__}")
+    if not str(os.fspath(path_or_string)).strip():
+        raise ModelError("load_urdf: the path is empty; give a URDF file's path or its XML text")
     path = Path(path_or_string)
     try:
         data = path.read_bytes()
     except OSError as e:
         raise ModelError(f"cannot read URDF file {str(path)!r}: {e.strerror or e}") from None
+    except ValueError as e:                                  # a NUL byte in the path
+        raise ModelError(f"cannot read URDF file {str(path)[:200]!r}: {e}") from None
     return parse_urdf(data, root=root, mimic=mimic, source=str(path))
 
 
@@ -251,6 +257,12 @@ def parse_urdf(text, *, root: str | None = None, mimic: str = "error", source: s
         raise ModelError(f"{source}: URDF text must be str or bytes, got {type(text).__name__}")
     if not text.strip():
         raise ModelError(f"{source}: empty document, expected a <robot> element")
+    if isinstance(text, str):
+        try:
+            text.encode("utf-8")                          # only a check: expat reads the str itself
+        except UnicodeEncodeError as e:
+            raise ModelError(f"{source}: the text has a character that is not Unicode text at position "
+                             f"{e.start} (a lone surrogate, {text[e.start]!r})") from None
     robot, lines = _parse_xml(text, source)
     doc = _Doc(source, lines)
     links, joints = _read_robot(doc, robot)

@@ -390,7 +390,11 @@ class LoopModel:
         for k, v in zip(self.actuated_names, vals):
             if not np.all(np.isfinite(v)):
                 raise InputError(f"{what}: value of {k!r} contains NaN or infinite values")
-        shape = np.broadcast_shapes(*[v.shape for v in vals]) if vals else ()
+        try:
+            shape = np.broadcast_shapes(*[v.shape for v in vals]) if vals else ()
+        except ValueError:
+            raise InputError(f"{what}: the values' shapes {[v.shape for v in vals]} (in the order "
+                             f"{list(self.actuated_names)}) do not broadcast to one batch") from None
         return np.stack([np.broadcast_to(v, shape) for v in vals], -1) if vals else np.zeros(shape + (0,))
 
     # --------------------------------------------------------------- coordinates

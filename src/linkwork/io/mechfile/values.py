@@ -132,8 +132,6 @@ class ValueReader:
             return evaluate(text, names)
         except ExpressionError as e:
             raise self.err(path, str(e)) from None
-        except RecursionError:
-            raise self.err(path, f"expression {show(text)} nests its parentheses too deeply") from None
 
     def vector(self, path, v, n=3) -> np.ndarray:
         if not isinstance(v, list):
@@ -187,6 +185,8 @@ class ValueReader:
         """The TOML document; a syntax error names its line and column."""
         try:
             return tomllib.loads(self.text)
+        except RecursionError:
+            raise MechanismFileError(self.file, "arrays or tables nested too deeply to read") from None
         except tomllib.TOMLDecodeError as e:
             msg = str(e)
             m = re.search(r"\(at line (\d+), column (\d+)\)$", msg)
