@@ -30,7 +30,10 @@ import secrets
 import warnings
 from pathlib import Path
 
-from numba.core import caching
+try:                                    # linkwork imports without Numba (its engines then say so)
+    from numba.core import caching
+except ImportError:
+    caching = None
 
 __all__ = ["install", "tag", "cache_key", "AuthenticatedCacheFile", "TRUSTED_ROOTS"]
 
@@ -81,7 +84,7 @@ def _miss(path: str, why: str) -> None:
                       "compiling again", stacklevel=4)
 
 
-class AuthenticatedCacheFile(caching.IndexDataCacheFile):
+class AuthenticatedCacheFile(caching.IndexDataCacheFile if caching is not None else object):
     """Numba's IndexDataCacheFile with an HMAC tag beside every file under TRUSTED_ROOTS (see the module)."""
 
     def _read(self, path: str):
@@ -169,7 +172,9 @@ def _split_pickle(data: bytes):
 
 def install(extra_root=None) -> None:
     """Use :class:`AuthenticatedCacheFile` for every Numba cache made from now on; ``extra_root``: one more
-    directory whose cache files are ours (the kernel cache directory)."""
+    directory whose cache files are ours (the kernel cache directory).  Without Numba: nothing to do."""
+    if caching is None:
+        return
     if extra_root is not None:
         r = os.path.realpath(str(extra_root))
         if r not in TRUSTED_ROOTS:
