@@ -46,3 +46,35 @@ def test_urdf_text_paths_and_encodings():
 def test_actuated_arrays_that_do_not_broadcast():
     with pytest.raises(lw.InputError, match="do not broadcast"):
         lw.solve(three_rps_ss(0.7, 1.0), {"l1": np.ones(3), "l2": np.ones(2), "l3": 1.0})
+
+
+def test_damaged_sweep_manifests_and_an_out_dir_that_is_a_file(tmp_path):
+    import json
+
+    from linkwork.sweep import load_sweep
+    (tmp_path / "manifest.json").write_text("{not json")
+    with pytest.raises(lw.InputError, match="cannot be read as a sweep manifest"):
+        load_sweep(tmp_path)
+    (tmp_path / "manifest.json").write_text(json.dumps({"format": "linkwork.sweep", "complete": True}))
+    with pytest.raises(lw.InputError, match="incomplete or damaged"):
+        load_sweep(tmp_path)
+    (tmp_path / "manifest.json").write_text("[1, 2]")
+    with pytest.raises(lw.InputError, match="not a JSON object"):
+        load_sweep(tmp_path)
+    f = tmp_path / "afile"
+    f.write_text("x")
+    with pytest.raises(lw.InputError, match="is a file"):
+        lw.sweep(lw.mechanisms.ur5(), np.zeros((3, 6)), out_dir=f, progress=False)
+
+
+@pytest.mark.parametrize("extra, words", [([], "not a UTF-8 text CSV"), (["--fps", "1e-300"], "--fps must be between")])
+def test_binary_trajectories_and_absurd_frame_rates(tmp_path, capsys, extra, words):
+    from linkwork.cli import main
+    csv = tmp_path / "t.csv"
+    if extra:
+        csv.write_text("theta1,theta2,theta3\n0,0,0\n0.1,0,0\n")
+    else:
+        csv.write_bytes(b"\xff\xfe\x00\x01garbage")
+    assert main(["animate", "planar_3r", "--trajectory", str(csv), "-o", str(tmp_path / "a.gif"), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]

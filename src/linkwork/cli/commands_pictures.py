@@ -102,14 +102,18 @@ def _trajectory(ctx, args, cols, T: int):
     return sol.kinematics, sol.q_tree.shape[0]
 
 
+#: the frame rates a GIF can carry (its frame delay is in hundredths of a second, at most 655.35 s)
+FPS_RANGE = (0.01, 100.0)
+
+
 def _fps(args, t) -> float:
     fps = args.fps
     if fps is None:
         fps = 15.0
         if t is not None and len(t) >= 2 and t[-1] > t[0]:
             fps = min(50.0, max(1.0, (len(t) - 1) / (t[-1] - t[0])))
-    if not (fps > 0 and math.isfinite(fps)):
-        raise InputError(f"--fps must be positive, got {fps}")
+    if not (FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
+        raise InputError(f"--fps must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g} frames per second, got {fps:g}")
     return fps
 
 

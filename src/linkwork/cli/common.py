@@ -166,8 +166,13 @@ def check_suffix(path: str, allowed: Sequence[str], flag: str) -> None:
 
 
 def _csv_rows(path: str, names: Sequence[str], allow_t: bool):
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    except UnicodeDecodeError as e:
+        raise InputError(f"{path}: not a UTF-8 text CSV file (byte {e.start} cannot be read)") from None
+    except csv.Error as e:
+        raise InputError(f"{path}: not a CSV file ({e})") from None
     if len(rows) < 2:
         raise InputError(f"{path}: needs a header row and at least one row of values")
     header = [h.strip() for h in rows[0]]

@@ -165,6 +165,8 @@ def _out_dir(out_dir, overwrite: bool) -> Path | None:
     if out_dir is None:
         return None
     d = Path(out_dir)
+    if d.exists() and not d.is_dir():
+        raise InputError(f"out_dir {str(d)!r} is a file, not a directory")
     if (d / MANIFEST).exists():
         if not overwrite:
             raise InputError(f"{d} already holds a sweep ({MANIFEST}); pass overwrite=True (on the command line "

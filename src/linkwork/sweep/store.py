@@ -96,11 +96,26 @@ def load_sweep(out_dir) -> SweepResult:
         man = json.loads((d / MANIFEST).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{d}: no {MANIFEST} here; not the out_dir of a linkwork sweep") from None
+    except (OSError, ValueError) as e:                       # unreadable, not UTF-8, not JSON
+        raise InputError(f"{d / MANIFEST}: cannot be read as a sweep manifest ({type(e).__name__})") from None
+    if not isinstance(man, dict):
+        raise InputError(f"{d / MANIFEST}: not a {FORMAT} manifest (not a JSON object)")
+    try:
+        return _from_manifest(d, man)
+    except InputError:
+        raise
+    except (KeyError, TypeError, ValueError, OSError) as e:
+        raise InputError(f"{d / MANIFEST}: an incomplete or damaged sweep manifest ({type(e).__name__}: {e})"[:300]) \
+            from None
+
+
+def _from_manifest(d: Path, man: dict) -> SweepResult:
+    """The SweepResult a (format-checked) manifest describes."""
     if man.get("format") != FORMAT:
         raise InputError(f"{d / MANIFEST}: not a {FORMAT} manifest (format {man.get('format')!r})")
     if not man.get("complete", False):
         warnings.warn(f"{d}: the sweep written here did not finish (manifest says complete: false); "
-                      "samples of chunks not written are zero", stacklevel=2)
+                      "samples of chunks not written are zero", stacklevel=3)
     fields = {k: np.load(d / f["file"], mmap_mode="r") for k, f in man["fields"].items()}
     return SweepResult(fields, man["n"], tuple(man["input_names"]), tuple(man["q_names"]), tuple(man["bodies"]),
                        {k: f["unit"] for k, f in man["fields"].items()},
