@@ -61,7 +61,8 @@ def test_tags_bind_name_bytes_and_key(tmp_path):
     k = b"k" * 32
     assert tag(k, "a.nbi", b"x") != tag(k, "b.nbi", b"x") != tag(k, "a.nbi", b"y")
     assert tag(k, "a.nbi", b"x") != tag(b"j" * 32, "a.nbi", b"x")
-    assert issubclass(AuthenticatedCacheFile, object)
+    from numba.core import caching
+    assert caching.IndexDataCacheFile is AuthenticatedCacheFile          # import linkwork installed it
 
 
 def test_a_cache_directory_others_can_write_is_not_used(tmp_path, monkeypatch):

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 from ..errors import InputError, LinkworkError
-from ..io.expressions import decimal, evaluate
+from ..io.expressions import decimal, evaluate, nonfinite_word
 from ..report import supports_unicode, to_json
 
 __all__ = ["PROG", "EXIT_ERROR", "MINUS", "UsageError", "Parser", "number", "float_arg", "values", "print_text",
@@ -69,7 +69,7 @@ def float_arg(text: str) -> float:
     """argparse type: a decimal number (ASCII digits only: not "1_0" or "１"), accepting the '−' that carries
     a leading minus; nan and inf are read (the command then says the value is not finite)."""
     t = text.replace(MINUS, "-", 1) if text.startswith(MINUS) else text
-    if t.strip().strip("+-").lower() in ("nan", "inf", "infinity"):
+    if nonfinite_word(t):
         return float(t)                   # read, so that the command can say which value is not finite
     return decimal(t)
 

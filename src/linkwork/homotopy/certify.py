@@ -50,13 +50,12 @@ ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0
 
 def bombieri_weyl_rows(F: PolySystem) -> np.ndarray:
     """‖F_i‖ (m,): the Bombieri–Weyl norm of each equation of group 0 (see :func:`bombieri_weyl_norm`)."""
-    E, C, d = F.exponents, F.coefficients[0], F.degrees
-    fact = np.array([float(np.prod([factorial(int(e)) for e in row])) for row in E])
-    out = np.empty(F.n_eqs)
-    for i in range(F.n_eqs):
-        w = fact * np.array([factorial(int(d[i] - s)) if s <= d[i] else 0 for s in E.sum(1)]) / factorial(int(d[i]))
-        out[i] = sqrt(float(np.sum(np.abs(C[i]) ** 2 * w)))
-    return out
+    E, C, d = F.exponents, F.coefficients[0], F.degrees.astype(np.int64)
+    table = np.array([float(factorial(k)) for k in range(max(int(d.max(initial=0)), int(E.max(initial=0))) + 1)])
+    size = E.sum(1)                                                      # |α| per term
+    rest = d[:, None] - size[None, :]                                    # d_i − |α| (m, T); < 0: not in F_i
+    w = table[E].prod(1)[None, :] * np.where(rest >= 0, table[np.maximum(rest, 0)], 0.0) / table[d][:, None]
+    return np.sqrt(np.sum(np.abs(C) ** 2 * w, axis=1))
 
 
 def bombieri_weyl_norm(F: PolySystem) -> float:
@@ -69,21 +68,21 @@ def bombieri_weyl_norm(F: PolySystem) -> float:
     return sqrt(float(np.sum(bombieri_weyl_rows(F) ** 2)))
 
 
-def condition_number(F: PolySystem, x) -> np.ndarray:
+def condition_number(F: PolySystem, x, J=None) -> np.ndarray:
     """μ(F̂, x) = max(1, ‖F̂‖ ‖DF̂(x)⁻¹ diag(√d_i ‖x‖₁^{d_i−1})‖) (k,) at points x (k, n): Shub & Smale's
     normalised condition number of F̂, the system with each equation divided by its Bombieri–Weyl norm
     (F̂_i = F_i / ‖F_i‖, so ‖F̂‖ = √n; the same zeros and the same Newton iterates as F), ∞ where DF is
     singular.  It does not change when an equation or the unknowns' units are scaled, and 1/μ measures
     the distance to the nearest system with a singular zero (the condition number theorem), so it is the
     scale-free test of "singular": a large solution (‖x‖ ≫ 1) is not called singular merely because DF's
-    entries grow like ‖x‖^(d−1).
+    entries grow like ‖x‖^(d−1).  ``J`` (k, n, n): DF at x, if the caller has it.
 
     >>> F = PolySystem(np.array([[2], [0]]), np.array([[1.0, -4.0]]))        # x² − 4
     >>> bool(condition_number(F, np.array([[2.0]]))[0] < 10), bool(condition_number(F, np.array([[0.0]]))[0] > 1e12)
     (True, True)
     """
     x = np.atleast_2d(np.asarray(x, dtype=complex))
-    _, J = F.evaluate(x, None)
+    J = F.evaluate(x, None)[1] if J is None else J
     d = F.degrees.astype(float)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
     scaling = np.sqrt(d)[None, :] * n1[:, None] ** (d[None, :] - 1.0) * bombieri_weyl_rows(F)[None, :]   # (k, n)
@@ -105,7 +104,7 @@ def alpha_test(F: PolySystem, x) -> dict:
     D = float(F.degrees.max())
     beta = np.linalg.norm(batched_solve(J, f), axis=1)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    mu = condition_number(F, x)
+    mu = condition_number(F, x, J)
     gamma = mu * D ** 1.5 / (2.0 * n1)
     alpha = beta * gamma
     ok = np.isfinite(alpha) & (alpha < ALPHA_0)

@@ -162,6 +162,18 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
 
     fresh_points = fresh_points or fresh_default
     sols, keys = x0, key(x0, p0)
+
+    def absorb(points) -> int:
+        """Add the points of classes not yet known (keys computed once); how many were new."""
+        nonlocal sols, keys
+        if not len(points):
+            return 0
+        kp = key(points, p0)
+        new = _new_classes(keys, kp, key_tol)
+        if new:
+            sols, keys = np.concatenate([sols, points[new]]), np.concatenate([keys, kp[new]])
+        return len(new)
+
     loops = paths = failed = checked = quiet = 0
     history: list[int] = []
     stable, n_fresh = False, 0
@@ -174,9 +186,7 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
             n_fresh += 1
             xe, lost = _carry(family, np.atleast_2d(xf), pf, p0, seed + 7 * n_fresh + 100_003)
             paths, failed = paths + 1, failed + lost
-            new = _new_classes(keys, key(xe, p0), key_tol) if len(xe) else []
-            if new:
-                sols, keys = np.concatenate([sols, xe[new]]), np.concatenate([keys, key(xe, p0)[new]])
+            if absorb(xe):
                 quiet, n_fresh = 0, 0
             else:
                 checked += 1
@@ -188,12 +198,7 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
             paths, lost_total = paths + len(cur) + lost, lost_total + lost
         failed += lost_total
         loops += 1
-        new = _new_classes(keys, key(cur, p0), key_tol) if len(cur) else []
-        if new:
-            sols, keys = np.concatenate([sols, cur[new]]), np.concatenate([keys, key(cur, p0)[new]])
-            quiet = 0
-        else:
-            quiet += 1
+        quiet = 0 if absorb(cur) else quiet + 1
         history.append(len(sols))
     return MonodromyResult(sols, p0, loops, paths, failed, stable, checked, tuple(history))
 

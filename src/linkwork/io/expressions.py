@@ -29,7 +29,7 @@ from typing import Callable, Mapping
 
 from ..errors import ModelError
 
-__all__ = ["ExpressionError", "evaluate", "resolve", "FUNCTIONS", "DECIMAL", "decimal"]
+__all__ = ["ExpressionError", "evaluate", "resolve", "FUNCTIONS", "DECIMAL", "decimal", "nonfinite_word"]
 
 FUNCTIONS: dict[str, Callable[[float], float]] = {
     "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin,
@@ -40,6 +40,16 @@ _TOKEN = re.compile(r"[ \t]*(?:(?P<num>(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[
                     r"|(?P<name>[A-Za-z][A-Za-z0-9_]*)|(?P<op>[-+*/^()]))", re.ASCII)
 #: a decimal literal, ASCII only: no "1_0", no Arabic-Indic or full-width digits, no inf or nan
 DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+
+
+def nonfinite_word(text: str) -> bool:
+    """Whether ``text`` spells nan or an infinity (``"nan"``, ``"-inf"``, ``"Infinity"``): not a number to
+    the grammar, but worth telling apart from garbage ("not finite" rather than "not a number").
+
+    >>> nonfinite_word(" -Inf"), nonfinite_word("1e400")
+    (True, False)
+    """
+    return text.strip().strip("+-").lower() in ("nan", "inf", "infinity")
 
 
 def decimal(text: str) -> float:

@@ -73,7 +73,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..joints import JOINTS, URDF_JOINT_TYPES
-from .expressions import decimal
+from .expressions import decimal, nonfinite_word
 from ..model import Model, ModelBuilder
 
 __all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES"]
@@ -178,7 +178,7 @@ def _numbers(doc: _Doc, el, key: str, n: int, default, owner) -> np.ndarray:
     if text is None:
         return np.array(default, dtype=float)
     parts = text.split()
-    if any(t.strip("+-").lower() in ("nan", "inf", "infinity") for t in parts):
+    if any(nonfinite_word(t) for t in parts):
         raise doc.error(el, f"attribute {key}={text!r} has non-finite values", owner)
     try:
         vals = [decimal(t) for t in parts]
@@ -195,7 +195,7 @@ def _number(doc: _Doc, el, key: str, default: float, owner) -> float:
     text = el.get(key)
     if text is None:
         return default
-    if text.strip().strip("+-").lower() in ("nan", "inf", "infinity"):
+    if nonfinite_word(text):
         raise doc.error(el, f"attribute {key}={text!r} is not finite", owner)
     try:
         val = decimal(text)

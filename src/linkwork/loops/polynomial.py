@@ -214,7 +214,7 @@ def resolve_start(ps: PolynomialSystem, start: str) -> str:
     """"total_degree" or "parameter" for a ``start`` of START_METHODS ("auto": by the total degree)."""
     if start != "auto":
         return start
-    return "total_degree" if _total_degree(ps) <= DIRECT_MAX_PATHS else "parameter"
+    return "total_degree" if _direct(ps) else "parameter"
 
 
 def parameter_family(ps: PolynomialSystem) -> ParameterFamily:
@@ -294,9 +294,11 @@ def class_keys(ps: PolynomialSystem, classes: str):
     return keys
 
 
-def _total_degree(ps: PolynomialSystem) -> float:
+def _direct(ps: PolynomialSystem) -> bool:
+    """Whether the closure is small enough for the total-degree homotopy — its start solves and, with
+    start="auto", its solves — at most DIRECT_MAX_PATHS paths (the degrees of the squared-up system)."""
     d = np.sort(ps.degrees)[::-1][:len(ps.variables)]
-    return float(np.prod(d.astype(float)))
+    return float(np.prod(d.astype(float))) <= DIRECT_MAX_PATHS
 
 
 def _seed(ps: PolynomialSystem, fam, rng, key_seed: int):
@@ -350,7 +352,7 @@ def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "o
     if method not in ("auto", "total_degree", "monodromy"):
         raise InputError(f"start_set: method must be 'auto', 'total_degree' or 'monodromy', got {method!r}")
     if method == "auto":
-        method = "total_degree" if _total_degree(ps) <= DIRECT_MAX_PATHS else "monodromy"
+        method = "total_degree" if _direct(ps) else "monodromy"
     fam = parameter_family(ps)
     if method == "total_degree":
         key = start_set_key(ps)
@@ -431,7 +433,7 @@ def start_set_info(ps: PolynomialSystem, classes: str = "output") -> dict:
     total-degree solves; "monodromy": loops until 10 in a row and 5 fresh points found nothing new),
     classes, solutions, and (monodromy) loops and paths, or (total degree) its paths per run."""
     st = start_set(ps, classes=classes)
-    mono = _total_degree(ps) > DIRECT_MAX_PATHS
+    mono = not _direct(ps)
     info = dict(method="monodromy" if mono else "total_degree", classes=classes if mono else "configuration",
                 solutions=int(len(st.solutions)), source=st.source)
     info.update(dict(loops=int(st.counts[1]), paths=int(st.counts[2])) if mono else dict(paths=int(st.counts[2])))
