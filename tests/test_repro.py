@@ -40,17 +40,6 @@ def _fourbar_theta4(th2, sign):
     return beta + np.pi + sign * np.arccos(-(9.0 - 12.25 - rho ** 2) / (7.0 * rho))
 
 
-@pytest.mark.parametrize("n", COUNTS)
-def test_fourbar_distance_follow_keeps_every_sample_on_one_branch(n):
-    m = load_mechanism(REPRO / "fourbar_dist.toml")
-    th2 = np.linspace(0.0, 2 * np.pi, n)
-    sol = _follow_quiet(m, {"theta2": th2})
-    assert sol.stopped_at is None and sol.q_tree.shape[0] == n
-    th4 = np.asarray(sol.q["theta4"])
-    got = [np.abs(_wrap(th4 - _fourbar_theta4(th2, s))).max() for s in (1.0, -1.0)]
-    assert min(got) < 1e-9 and max(got) > 0.5           # all on one closed-form branch, not the other
-
-
 def _rssr_psi(theta, sign, r=0.1, c=0.4, L=0.65):
     """RSSR rocker angle: A = r e(θ), B = (0.2, 0.8 + c cos ψ, 0.3 + c sin ψ), |A − B| = L gives
     u cos ψ + w sin ψ = K / (2c) with u = 0.8 − r sin θ, w = 0.3, x = 0.2 − r cos θ."""
@@ -59,15 +48,22 @@ def _rssr_psi(theta, sign, r=0.1, c=0.4, L=0.65):
     return np.arctan2(w, u) + sign * np.arccos(K / (2 * c * np.hypot(u, w)))
 
 
+#: (file, the crank, the output coordinate, its closed form (crank angle, branch sign)) of the follow cases
+BRANCH_CASES = {"fourbar_dist": ("fourbar_dist.toml", "theta2", "theta4", _fourbar_theta4),
+                "rssr": ("rssr.toml", "theta", "psi", _rssr_psi)}
+
+
 @pytest.mark.parametrize("n", COUNTS)
-def test_rssr_follow_keeps_every_sample_on_one_branch(n):
-    m = load_mechanism(REPRO / "rssr.toml")
+@pytest.mark.parametrize("case", sorted(BRANCH_CASES))
+def test_follow_keeps_every_sample_on_one_branch(case, n):
+    file, crank, out, closed_form = BRANCH_CASES[case]
+    m = load_mechanism(REPRO / file)
     th = np.linspace(0.0, 2 * np.pi, n)
-    sol = _follow_quiet(m, {"theta": th})
+    sol = _follow_quiet(m, {crank: th})
     assert sol.stopped_at is None and sol.q_tree.shape[0] == n
-    psi = np.asarray(sol.q["psi"])
-    got = [np.abs(_wrap(psi - _rssr_psi(th, s))).max() for s in (1.0, -1.0)]
-    assert min(got) < 1e-9 and max(got) > 0.5
+    y = np.asarray(sol.q[out])
+    got = [np.abs(_wrap(y - closed_form(th, s))).max() for s in (1.0, -1.0)]
+    assert min(got) < 1e-9 and max(got) > 0.5           # all on one closed-form branch, not the other
 
 
 def test_follow_still_stops_at_a_dead_point_and_at_a_branch_point():
