@@ -21,9 +21,10 @@ H_t is analytic by the chain rule: dP/dt = (Pg − Pu[g]) ds/dt, du/dP (−sin, 
 
 :func:`track_compiled` runs the predictor–corrector of :func:`~linkwork.homotopy.tracker.track` (the
 NumPy reference, kept as the oracle of the tests) with exactly its rules, one path per ``numba.prange``
-iteration: RK4 on dX/dt = −H_X⁻¹ H_t; ``corrector_iters`` Newton corrections, accepted when they
-converge (‖ΔX‖ ≤ tol ‖X‖), contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is ≤ max_correction ‖X‖;
-the step doubles after 3 accepted steps (≤ max_step) and halves on a rejection; the same statuses.
+iteration: RK4 on dX/dt = −H_X⁻¹ H_t; at most ``corrector_iters`` Newton corrections, stopping when
+converged (‖ΔX‖ ≤ tol ‖X‖), accepted when they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the
+first is ≤ max_correction ‖X‖; the next step h · clip(0.9 (ρ/e)^(1/5), ¼, 2) from the first correction
+e = ‖ΔX₁‖/‖X‖ (≤ max_step; at least halved on a rejection); the same statuses.
 Linear systems by Gaussian elimination with partial pivoting (an exactly zero pivot gives NaN, so the
 step is rejected, where NumPy's reference would take a least-squares step).  complex128 throughout.
 Compiled on first use, with Numba's on-disk cache like the project's other kernels (the first compile
@@ -268,10 +269,10 @@ def total_degree_homotopy(F, gamma: complex, patch) -> AtomHomotopy:
 
 
 # ----------------------------------------------------------------------------- the driver
-def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-10, corrector_iters: int = 3,
-                   max_correction: float = 0.1, first_step: float = 0.02, max_step: float = 0.1,
+def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_iters: int = 3,
+                   max_correction: float = 0.1, first_step: float = 0.05, max_step: float = 0.5,
                    min_step: float = 1e-14, endgame_t: float = 1e-3, infinity_tol: float = 1e-6,
-                   max_steps: int = 20000):
+                   max_steps: int = 20000, step_error: float = 1e-3):
     """Track the paths of ``hom`` from projective start points X (N, n + 1) at t = 1 to t = 0, path i
     in group ``group[i]``: (X, t, status, steps, rejected) as :func:`~linkwork.homotopy.tracker.track`
     returns them (the same rules and defaults), computed by the compiled kernel in parallel over paths."""
@@ -283,7 +284,8 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-10, corrector
         raise InputError(f"track_compiled: start points (N, {hom.exponents.shape[1] + 1}) needed, got {X.shape}")
     if N and (group.min() < 0 or group.max() >= B):
         raise InputError(f"track_compiled: groups must lie in [0, {B}), got [{group.min()}, {group.max()}]")
-    fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol], float)
+    fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol, step_error],
+                    float)
     iopt = np.array([corrector_iters, max_steps], np.int64)
     t, status, steps, rejected = np.ones(N), *(np.zeros(N, np.int64) for _ in range(3))
     if N:
@@ -483,8 +485,9 @@ def _predict_py(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp):
 
 
 def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction):
-    """Newton on H(·, t) in place; True when converged, contracting and the first step small."""
-    ok, done, prev = True, False, 0.0
+    """Newton on H(·, t) in place, stopping when converged: (ok, e) — ok when converged, contracting and
+    the first step small; e = ‖ΔX₁‖/‖X‖ (the predictor's relative error)."""
+    ok, done, prev, first = True, False, 0.0, np.nan
     n1 = len(X)
     for k in range(iters):
         _evaluate(X, t, g, hd, False, ws, H, HX, Ht)
@@ -498,17 +501,28 @@ def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction):
         ok = ok and np.isfinite(nd)
         if k == 0:
             ok = ok and nd <= max_correction * sc
+            first = nd / sc
         else:
-            ok = ok and (done or nd <= 0.5 * prev)
-        done = done or nd <= tol * sc
+            ok = ok and nd <= 0.5 * prev
+        done = nd <= tol * sc
         prev = nd
-    return ok and done
+        if done:
+            break
+    return ok and done, first
+
+
+def _factor_py(e, rho):
+    """h's factor 0.9 (ρ/e)^(1/5) clipped to [¼, 2] (¼ when e is not finite): tracker.step_factor."""
+    if not np.isfinite(e):
+        return 0.25
+    f = 0.9 * (rho / max(e, 1e-300)) ** 0.2
+    return min(max(f, 0.25), 2.0)
 
 
 def _track_path_py(X, g, hd, fopt, iopt):
     """One path from t = 1 (X in place): (t, status, steps, rejected) — the rules of ``tracker.track``."""
     tol, max_correction, first_step, max_step = fopt[0], fopt[1], fopt[2], fopt[3]
-    min_step, endgame_t, infinity_tol = fopt[4], fopt[5], fopt[6]
+    min_step, endgame_t, infinity_tol, rho = fopt[4], fopt[5], fopt[6], fopt[7]
     iters, max_steps = iopt[0], iopt[1]
     n1 = len(X)
     ws = _workspace(hd, n1)
@@ -516,19 +530,19 @@ def _track_path_py(X, g, hd, fopt, iopt):
     K, Xt, Xp, dX = (np.zeros((4, n1), np.complex128), np.zeros(n1, np.complex128), np.zeros(n1, np.complex128),
                      np.zeros(n1, np.complex128))
     t, h = 1.0, first_step
-    status, steps, rejected, run = TRACKING, 0, 0, 0
+    status, steps, rejected = TRACKING, 0, 0
     for _ in range(max_steps):
         dt = -min(h, t)
         _predict(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp)
-        if _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction):
+        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction)
+        fac = _factor(e, rho)
+        if ok:
             X[:] = Xp
             t = t + dt
             if abs(t) < 1e-15:
                 t = 0.0
             steps += 1
-            run += 1
-            if run >= 3:
-                h, run = min(2.0 * h, max_step), 0
+            h = min(h * fac, max_step)
             if t <= 0.0:
                 status = REACHED
             if t < endgame_t:
@@ -538,7 +552,7 @@ def _track_path_py(X, g, hd, fopt, iopt):
                 if abs(X[0]) < infinity_tol * np.sqrt(nx):
                     status = INFINITY
         else:
-            h, run, rejected = 0.5 * h, 0, rejected + 1
+            h, rejected = h * min(fac, 0.5), rejected + 1
             if h < min_step:
                 status = ENDGAME if t < endgame_t else FAILED
         if status != TRACKING:
@@ -562,7 +576,7 @@ def _eval_kernel_py(X, t, group, hd, H, HX, Ht):
 
 
 _prange = range
-_solve = _coefficients = _evaluate = _workspace = _velocity = _predict = _correct = _track_path = None
+_solve = _coefficients = _evaluate = _workspace = _velocity = _predict = _correct = _factor = _track_path = None
 _KERNELS: tuple | None = None
 _LOCK = threading.Lock()
 
@@ -570,7 +584,7 @@ _LOCK = threading.Lock()
 def _kernels():
     """(track kernel, evaluation kernel), compiled on first use (or loaded from Numba's on-disk cache)."""
     global _KERNELS, _prange, _solve, _coefficients, _evaluate, _workspace, _velocity, _predict, _correct
-    global _track_path
+    global _factor, _track_path
     if _KERNELS is None:
         with _LOCK:
             if _KERNELS is None:
@@ -580,7 +594,7 @@ def _kernels():
                 _prange = numba.prange
                 _solve, _coefficients, _evaluate = inline(_solve_py), inline(_coefficients_py), inline(_evaluate_py)
                 _workspace, _velocity, _predict = inline(_workspace_py), inline(_velocity_py), inline(_predict_py)
-                _correct = inline(_correct_py)
+                _correct, _factor = inline(_correct_py), inline(_factor_py)
                 _track_path = numba.njit(**opts)(_track_path_py)
                 _KERNELS = (numba.njit(parallel=True, **opts)(_track_kernel_py), numba.njit(**opts)(_eval_kernel_py))
     return _KERNELS

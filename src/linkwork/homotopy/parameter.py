@@ -8,9 +8,13 @@ user's parameters p_u the homotopy (Morgan & Sommese, *Coefficient-parameter pol
 
     H(x, t) = F(x; p(s(t))),   p(s) = (1 − s) p_u + s p_g,   s(t) = γ t / (1 + (γ − 1) t),
 
-(γ a random unit complex number: the gamma trick on the parameter segment, s(1) = 1, s(0) = 0) is
-tracked from the start set at t = 1 to t = 0.  With probability one in γ the path in parameter space
-misses the discriminant for t ∈ (0, 1], and every isolated solution of F(x; p_u) is the end of a path.
+is tracked from the start set at t = 1 to t = 0 (s(1) = 1, s(0) = 0).  First with γ = 1, the straight
+segment [p_u, p_g]: the discriminant is a complex hypersurface (real codimension 2), so for almost every
+p_g the segment misses it for t ∈ (0, 1] and every isolated solution of F(x; p_u) is the end of a path
+(Morgan & Sommese's theorem; HomotopyContinuation.jl's default).  A retry (``seed`` ≠ 0,
+:func:`segment_gamma`) bends the segment into an arc, γ = e^{iθ} with |θ| ≤ π/4 (the gamma trick); a
+wide arc, γ near −1, swings p(s) far out (s → ∞ as γ → −1 at t = ½) — on the Stewart–Gough platform
+random γ on the whole circle took 1.0–2.8× the steps of γ = 1 (seeds 0–5, 40 instances).
 N paths instead of the total degree Π d_i (3-RPR: 6 instead of 256).  Tracking is projective (the
 degrees d of the generic system), with the predictor–corrector of :func:`~linkwork.homotopy.tracker.track`;
 H_t = F^h(X; ∂C/∂t), ∂C/∂t = (central difference of C along dp/dt) — only the predictor uses it.
@@ -53,7 +57,8 @@ from .system import PolySystem
 from .tracker import projective_starts, projective_terms, random_patch, track
 
 __all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters", "structure_key",
-           "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION"]
+           "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION",
+           "segment_gamma"]
 
 #: bump when the start-set file's layout or its construction changes (old files then do not match)
 START_SET_VERSION = 1
@@ -138,12 +143,24 @@ def _evaluator(family, d, patch, Pu, pg, w, gamma, squared):
     return evaluate
 
 
-def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-10,
+def segment_gamma(seed: int) -> complex:
+    """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform in
+    [−π/4, π/4] (seeded): another path between the same end points, for a retry.
+
+    >>> segment_gamma(0), round(abs(segment_gamma(3)), 12), bool(abs(np.angle(segment_gamma(3))) <= np.pi / 4)
+    (1.0, 1.0, True)
+    """
+    if seed == 0:
+        return 1.0
+    return complex(np.exp(1j * (np.random.default_rng(seed + 104729).random() - 0.5) * np.pi / 2))
+
+
+def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-8,
                      residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
                      merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000) -> list:
     """One :class:`~linkwork.homotopy.HomotopyResult` per parameter set in ``P_user`` (B, k): the start
-    set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ, the patch and the
-    squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`.  With
+    set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ (:func:`segment_gamma`),
+    the patch and the squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`.  With
     ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
     if Pu.shape[-1] != family.n_params or Pu.ndim != 2:
@@ -165,7 +182,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     w = np.where(w > 0, w, 1.0)
     B, S = len(Pu), len(start.solutions)
     patch = random_patch(n + 1, seed)
-    gamma = np.exp(2j * np.pi * np.random.default_rng(seed + 104729).random())
+    gamma = segment_gamma(seed)
     X0 = np.tile(projective_starts(start.solutions, patch), (B, 1))
     if family.atoms is None:                                        # the NumPy reference loop
         ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)
@@ -177,10 +194,11 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
                            gamma, patch)
         X, _, status, _, _ = track_compiled(hom, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
                                             max_steps=max_steps)
+        ev = hom.evaluate
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)
-    x, kind = end_points(Fsq, X, status, patch, opts, np.repeat(np.arange(B), S))
+    x, kind = end_points(Fsq, X, status, patch, opts, np.repeat(np.arange(B), S), ev)
     Cn = normalise_rows(Cu)
     return [summarise_paths(Fsq.group(b), PolySystem(family.exponents, Cn[b]), X[b * S:(b + 1) * S],
                             status[b * S:(b + 1) * S], patch, opts, (x[b * S:(b + 1) * S], kind[b * S:(b + 1) * S]))

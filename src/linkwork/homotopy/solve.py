@@ -115,21 +115,25 @@ def _cluster(x, tol):
     return labels
 
 
-def end_points(Fsq: PolySystem, X, status, patch, opts, group=None):
+def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=None):
     """(x (N, n), kind (N,)) per path: kind 0 — a finite end point x (after Newton), 1 — at infinity,
     2 — not ended (x NaN).  The paths that reached t = 0 (or stopped in the endgame) get Newton on
     [F^h; a·X − 1] at t = 0; then X₀ ≈ 0 (relative to ‖X‖, below ``infinity_tol``) is a point at infinity,
     else x = X[1:]/X₀ is polished by Newton on F (and counted at infinity if it ran off).  ``group``
-    (N,): each path's coefficient set of ``Fsq`` (all paths refined in one batch)."""
+    (N,): each path's coefficient set of ``Fsq`` (all paths refined in one batch); ``evaluate(X, t, group)``
+    → (H, H_X, H_t) the homotopy the paths were tracked on (its value at t = 0 is [F^h; a·X − 1] on the
+    tracking degrees; default: :func:`~linkwork.homotopy.tracker.homotopy_eval` of ``Fsq``)."""
     N, n = len(X), Fsq.n_vars
     g = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
     kind, x = np.full(N, 2), np.full((N, n), np.nan + 0j)
     kind[status == INFINITY] = 1
     ci = np.flatnonzero((status == REACHED) | (status == ENDGAME))
     Xe = X[ci]
-    hom = (Fsq, Fsq.degrees.astype(float), 1.0, patch)
+    if evaluate is None:
+        def evaluate(X, t, g):
+            return homotopy_eval(Fsq, Fsq.degrees.astype(float), 1.0, patch, X, t, g)
     for _ in range(8 if len(Xe) else 0):
-        H, HX, _ = homotopy_eval(*hom, Xe, np.zeros(len(Xe)), g[ci])
+        H, HX, _ = evaluate(Xe, np.zeros(len(Xe)), g[ci])
         Xe = Xe - batched_solve(HX, H)
     inf = np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1)
     kind[ci[inf]] = 1
@@ -199,7 +203,7 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
     return HomotopyResult(sols, real, singular, mult, resid, cert, alpha, counts, failed == 0 and jumps == 0)
 
 
-def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = None, tol: float = 1e-10,
+def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = None, tol: float = 1e-8,
                       residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
                       merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000,
                       max_paths: int = 20000):

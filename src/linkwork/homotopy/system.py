@@ -40,16 +40,19 @@ def monomials(E: np.ndarray, x: np.ndarray, derivatives: bool = True):
     >>> mon.tolist(), dmon.tolist()                                      # x y², (y², 2 x y)
     ([[18.0]], [[[9.0, 12.0]]])
     """
-    P = x[:, None, :] ** E[None]                                        # (N, T, n)
+    N, n = x.shape
+    pw = np.ones((N, n, int(E.max(initial=0)) + 1), dtype=np.result_type(x, float))   # x_j^e by products
+    for e in range(1, pw.shape[-1]):
+        pw[..., e] = pw[..., e - 1] * x
+    j = np.arange(n)
+    P = pw[:, j, E]                                                     # (N, T, n): x_j^E[t, j]
     mon = P.prod(-1)
     if not derivatives:
         return mon, None
-    n = E.shape[1]
-    dP = E[None] * x[:, None, :] ** np.maximum(E - 1, 0)[None]
-    dmon = np.empty(P.shape, dtype=np.result_type(P, dP))
-    for j in range(n):
-        rest = np.prod(P[..., [k for k in range(n) if k != j]], -1) if n > 1 else 1.0
-        dmon[..., j] = dP[..., j] * rest
+    ones = np.ones(P.shape[:2] + (1,), P.dtype)
+    before = np.cumprod(np.concatenate([ones, P[..., :-1]], -1), -1)             # Π_{k<j} x_k^E[t, k]
+    after = np.cumprod(np.concatenate([ones, P[..., :0:-1]], -1), -1)[..., ::-1]  # Π_{k>j} x_k^E[t, k]
+    dmon = E * pw[:, j, np.maximum(E - 1, 0)] * before * after
     return mon, dmon
 
 
@@ -102,11 +105,11 @@ class PolySystem:
         if self.n_groups == 1 or group is None:
             C = self.coefficients[0]
             F = mon @ C.T
-            J = np.einsum("mt,ntj->nmj", C, dmon) if jacobian else None
+            J = np.matmul(C, dmon) if jacobian else None
         else:
             C = self.coefficients[np.asarray(group)]
             F = np.einsum("nmt,nt->nm", C, mon)
-            J = np.einsum("nmt,ntj->nmj", C, dmon) if jacobian else None
+            J = np.matmul(C, dmon) if jacobian else None
         return F, J
 
     def group(self, b: int) -> "PolySystem":

@@ -18,10 +18,15 @@ A path to infinity then stays bounded and ends at X₀ = 0 instead of overflowin
 
 Each step: a fourth-order Runge–Kutta predictor on the Davidenko equation
 dX/dt = −H_X⁻¹ H_t (H_t = [γ G^h − F^h; 0]), then at most ``corrector_iters`` Newton corrections
-X ← X − H_X⁻¹ H at the new t.  A step is accepted when the corrections converge
-(‖ΔX‖ ≤ ``tol`` ‖X‖), shrink (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖, the path-jumping guard) and the first one is
-small (≤ ``max_correction`` ‖X‖); the step h then grows ×2 after 3 accepted steps (up to
-``max_step``), a rejected step halves it.  Status per path: REACHED (t = 0); INFINITY (t below
+X ← X − H_X⁻¹ H at the new t, stopping as soon as ‖ΔX‖ ≤ ``tol`` ‖X‖ (the tracking accuracy; the end
+points are refined to full precision by Newton at t = 0 afterwards).  A step is accepted when the
+corrections converge, shrink (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖, the path-jumping guard) and the first one is small
+(≤ ``max_correction`` ‖X‖).  The step size follows the predictor's error: the first correction
+e = ‖ΔX₁‖/‖X‖ is RK4's local error, O(h⁵), so the next step is
+
+    h ← h · clip(0.9 (ρ / e)^(1/5), ¼, 2)     (ρ = ``step_error``; at most ``max_step``),      (1)
+
+and a rejected step is at least halved.  Status per path: REACHED (t = 0); INFINITY (t below
 ``endgame_t`` with |X₀| < ``infinity_tol`` ‖X‖); ENDGAME (h fell below ``min_step`` once t <
 ``endgame_t``: the usual sign of a singular end point, left to the caller's Newton step); FAILED (h below
 ``min_step`` earlier, or ``max_steps`` steps).
@@ -45,7 +50,7 @@ from .compiled import ENDGAME, FAILED, INFINITY, REACHED, TRACKING, total_degree
 from .system import PolySystem, monomials
 
 __all__ = ["TrackResult", "start_solutions", "track_paths", "track", "homotopy_eval", "batched_solve",
-           "projective_terms", "projective_starts", "random_patch",
+           "projective_terms", "projective_starts", "random_patch", "step_factor",
            "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
 
 
@@ -148,24 +153,43 @@ def _rk4(ev, X, t, dt, group):
 
 
 def _correct(ev, X, t, group, iters, tol, max_correction):
-    """Newton on H(·, t): (X, ok (N,)) — ok when converged, contracting and the first step small."""
-    ok = np.ones(len(X), bool)
-    done = np.zeros(len(X), bool)
-    prev = None
+    """Newton on H(·, t), each path stopping when converged: (X, ok (N,), e (N,)) — ok when converged,
+    contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error."""
+    X = np.array(X)
+    N = len(X)
+    ok, done = np.ones(N, bool), np.zeros(N, bool)
+    prev, first = np.zeros(N), np.full(N, np.nan)
     for k in range(iters):
-        H, HX, _ = ev(X, t, group)
+        a = np.flatnonzero(~done)
+        if not len(a):
+            break
+        H, HX, _ = ev(X[a], t[a], group[a])
         dX = batched_solve(HX, H)
-        X = X - dX
+        X[a] = X[a] - dX
         nd = np.linalg.norm(dX, axis=1)
-        scale = np.linalg.norm(X, axis=1)
-        ok &= np.isfinite(nd)
+        scale = np.linalg.norm(X[a], axis=1)
+        ok[a] &= np.isfinite(nd)
         if k == 0:
-            ok &= nd <= max_correction * scale
+            ok[a] &= nd <= max_correction * scale
+            with np.errstate(divide="ignore", invalid="ignore"):
+                first[a] = nd / scale
         else:
-            ok &= done | (nd <= 0.5 * prev)
-        done |= nd <= tol * scale
-        prev = nd
-    return X, ok & done
+            ok[a] &= nd <= 0.5 * prev[a]
+        done[a] |= nd <= tol * scale
+        prev[a] = nd
+    return X, ok & done, first
+
+
+def step_factor(e, rho: float) -> np.ndarray:
+    """The step-size factor (1) of the module: 0.9 (ρ/e)^(1/5) clipped to [¼, 2]; ¼ where e is not finite.
+
+    >>> step_factor(np.array([1e-3, 1e-8, np.nan]), 1e-3).round(3).tolist()
+    [0.9, 2.0, 0.25]
+    """
+    e = np.asarray(e, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = 0.9 * (rho / np.maximum(e, 1e-300)) ** 0.2
+    return np.where(np.isfinite(e), np.clip(f, 0.25, 2.0), 0.25)
 
 
 def projective_starts(starts, patch) -> np.ndarray:
@@ -174,10 +198,10 @@ def projective_starts(starts, patch) -> np.ndarray:
     return X / (X @ patch)[:, None]
 
 
-def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int = 0, tol: float = 1e-10,
-                corrector_iters: int = 3, max_correction: float = 0.1, first_step: float = 0.02,
-                max_step: float = 0.1, min_step: float = 1e-14, endgame_t: float = 1e-3,
-                infinity_tol: float = 1e-6, max_steps: int = 20000) -> TrackResult:
+def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int = 0, tol: float = 1e-8,
+                corrector_iters: int = 3, max_correction: float = 0.1, first_step: float = 0.05,
+                max_step: float = 0.5, min_step: float = 1e-14, endgame_t: float = 1e-3,
+                infinity_tol: float = 1e-6, max_steps: int = 20000, step_error: float = 1e-3) -> TrackResult:
     """Track the paths of H from ``starts`` (N, n) (roots of G) at t = 1 to t = 0 (see the module),
     in projective coordinates X on a random affine patch (``seed``).  ``group`` (N,): each path's
     coefficient set of F (default 0).  Runs the compiled kernel (:func:`~linkwork.homotopy.compiled.track_compiled`
@@ -194,7 +218,8 @@ def track_paths(F: PolySystem, starts, gamma: complex, group=None, *, seed: int 
     group = np.zeros(N, np.int64) if group is None or F.n_groups == 1 else np.asarray(group, np.int64)
     out = track_compiled(total_degree_homotopy(F, g, patch), X, group, tol=tol, corrector_iters=corrector_iters,
                          max_correction=max_correction, first_step=first_step, max_step=max_step,
-                         min_step=min_step, endgame_t=endgame_t, infinity_tol=infinity_tol, max_steps=max_steps)
+                         min_step=min_step, endgame_t=endgame_t, infinity_tol=infinity_tol, max_steps=max_steps,
+                         step_error=step_error)
     return TrackResult(*out, g, patch)
 
 
@@ -205,9 +230,9 @@ def random_patch(size: int, seed: int) -> np.ndarray:
     return patch / np.linalg.norm(patch)
 
 
-def track(evaluate, X, group, *, tol: float = 1e-10, corrector_iters: int = 3, max_correction: float = 0.1,
-          first_step: float = 0.02, max_step: float = 0.1, min_step: float = 1e-14, endgame_t: float = 1e-3,
-          infinity_tol: float = 1e-6, max_steps: int = 20000):
+def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, max_correction: float = 0.1,
+          first_step: float = 0.05, max_step: float = 0.5, min_step: float = 1e-14, endgame_t: float = 1e-3,
+          infinity_tol: float = 1e-6, max_steps: int = 20000, step_error: float = 1e-3):
     """The predictor–corrector loop of :func:`track_paths` for any homotopy: ``evaluate(X, t, group)`` →
     (H, H_X, H_t) at projective points X (N, n + 1), X₀ its first column; paths from t = 1 to 0.
     Returns (X, t, status, steps, rejected), arrays over the paths."""
@@ -215,21 +240,20 @@ def track(evaluate, X, group, *, tol: float = 1e-10, corrector_iters: int = 3, m
     N = len(X)
     group = np.asarray(group, np.int64)
     t, h = np.ones(N), np.full(N, first_step)
-    status, steps, rejected, run = (np.zeros(N, np.int64) for _ in range(4))
+    status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
     for _ in range(max_steps):
         a = np.flatnonzero(status == TRACKING)
         if not len(a):
             break
         dt = -np.minimum(h[a], t[a])
         Xp = _rk4(evaluate, X[a], t[a], dt, group[a])
-        Xc, ok = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
+        Xc, ok, e = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
+        fac = step_factor(e, step_error)
         acc, rej = a[ok], a[~ok]
         X[acc], t[acc] = Xc[ok], np.where(np.abs(t[acc] + dt[ok]) < 1e-15, 0.0, t[acc] + dt[ok])
         steps[acc] += 1
-        run[acc] += 1
-        grow = acc[run[acc] >= 3]
-        h[grow], run[grow] = np.minimum(2 * h[grow], max_step), 0
-        h[rej], run[rej], rejected[rej] = 0.5 * h[rej], 0, rejected[rej] + 1
+        h[acc] = np.minimum(h[acc] * fac[ok], max_step)
+        h[rej], rejected[rej] = h[rej] * np.minimum(fac[~ok], 0.5), rejected[rej] + 1
         status[acc[t[acc] <= 0.0]] = REACHED
         far = acc[(t[acc] < endgame_t) & (np.abs(X[acc, 0]) < infinity_tol * np.linalg.norm(X[acc], axis=1))]
         status[far] = INFINITY
