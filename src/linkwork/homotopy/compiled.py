@@ -237,13 +237,35 @@ def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
     zk, ez = np.unique(np.stack([ep, et], 1).reshape(-1, 2), axis=0, return_inverse=True)   # (X₀ power, term)
     zp, zt, ez = zk[:, 0], zk[:, 1], np.asarray(ez).reshape(-1)
     zptr = np.concatenate([[0], np.cumsum(np.diff(mptr)[zt])])
+    hp, jp = _row_programs(n, ei, ez, zp, zt, zptr, mptr, mv)
     c = np.ascontiguousarray
     i64 = np.int64
     return (c(E, i64), c(ep, i64), c(ei, i64), c(et, i64), c(kptr, i64), c(np.concatenate(ku), i64),
             c(np.concatenate(ke), i64), c(np.concatenate(kv), complex), c(Eu.reshape(Tu, -1), i64),
             c(a_of, i64), c(ang, i64), c(Pu, complex), c(Pg, complex), c(kidx, i64), c(1.0 / w, complex),
             c(np.array([gamma]), complex), c(patch, complex), c(mptr, i64), c(mv, i64), c(E[mt, mv], i64),
-            c(C0, complex), c(vptr, i64), c(np.concatenate(ve), i64), c(ez, i64), c(zp, i64), c(zt, i64), c(zptr, i64))
+            c(C0, complex), c(vptr, i64), c(np.concatenate(ve), i64), c(ez, i64), c(zp, i64), c(zt, i64), c(zptr, i64),
+            *(c(a, i64) for a in hp + jp))
+
+
+def _row_programs(n, ei, ez, zp, zt, zptr, mptr, mv):
+    """Which products c_e · v_s make each H_i and each nonzero H_X[i, j], as CSR lists over the value
+    vector v = (X₀^p x^E[t] per pair z; ∂/∂X₀ per pair; ∂/∂x_j per pair and variable): (hptr, hc, hs)
+    per row and (jptr, jr, jj, jc, js) per (row, column) — so the kernel sums each output in a register."""
+    Z = len(zp)
+    h, j = [], []
+    for e, (i, z) in enumerate(zip(ei, ez)):
+        h.append((i, e, z))
+        if zp[z] > 0:
+            j.append((i * (n + 1), e, Z + z))
+        for r in range(mptr[zt[z] + 1] - mptr[zt[z]]):
+            j.append((i * (n + 1) + mv[mptr[zt[z]] + r] + 1, e, 2 * Z + zptr[z] + r))
+    h = np.array(sorted(h), np.int64).reshape(-1, 3)
+    j = np.array(sorted(j), np.int64).reshape(-1, 3)
+    hptr = np.searchsorted(h[:, 0], np.arange(n + 1))
+    targets, start = np.unique(j[:, 0], return_index=True)
+    jptr = np.append(start, len(j))
+    return [hptr, h[:, 1], h[:, 2]], [jptr, targets // (n + 1), targets % (n + 1), j[:, 1], j[:, 2]]
 
 
 def total_degree_homotopy(F, gamma: complex, patch) -> AtomHomotopy:
@@ -331,7 +353,7 @@ def _coefficients_py(t, g, hd, want_t, ws):
     at the step's end: C(t) 3 times a step instead of 7; ws[11] holds that last (t, g, with dC/dt, the
     group of the constant part ws[12] and of K / w, ws[13]))."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js) = hd
     c, ct, A, dA, apw, um, dum, memo = ws[0], ws[1], ws[2], ws[3], ws[4], ws[9], ws[10], ws[11]
     cbase, kvw = ws[12], ws[13]
     k = kidx[g]
@@ -391,7 +413,7 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
     """(H, H_X, H_t) of the homotopy at one projective point X, time t, group g (into H, HX, Ht); the
     monomials x^E[t] sparse (only their variables: mptr, mvar, mexp)."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js) = hd
     _coefficients(t, g, hd, want_t, ws)
     c, ct, pw, p0, mx, gx = ws[0], ws[1], ws[5], ws[6], ws[7], ws[8]
     T, n = E.shape
@@ -413,32 +435,35 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
                 if q2 != q:
                     r *= pw[mvar[q2], mexp[q2]]
             gx[q] = r
-    za, zb, zg = ws[14], ws[15], ws[16]
-    for z in range(len(zp)):                            # X₀^p x^E[t], its X₀- and x-derivatives, once per pair
+    zv = ws[14]                                         # X₀^p x^E[t] per pair, ∂/∂X₀, ∂/∂x_j (v of _row_programs)
+    Z = len(zp)
+    for z in range(Z):
         tt, p = zt[z], zp[z]
-        za[z] = p0[p] * mx[tt]
-        zb[z] = p * p0[p - 1] * mx[tt] if p > 0 else 0.0j
-        o, q0 = zptr[z], mptr[tt]
+        zv[z] = p0[p] * mx[tt]
+        zv[Z + z] = p * p0[p - 1] * mx[tt] if p > 0 else 0.0j
+        o, q0 = 2 * Z + zptr[z], mptr[tt]
         for r in range(mptr[tt + 1] - q0):
-            zg[o + r] = p0[p] * gx[q0 + r]
-    for i in range(n + 1):
-        H[i] = 0.0
+            zv[o + r] = p0[p] * gx[q0 + r]
+    for i in range(n):                                  # each output summed in a register
+        acc = 0.0j
+        for q in range(hptr[i], hptr[i + 1]):
+            acc += c[hc[q]] * zv[hs[q]]
+        H[i] = acc
         Ht[i] = 0.0
+    for i in range(n + 1):
         for j in range(n + 1):
             HX[i, j] = 0.0
-    for e in range(len(ei)):
-        i, z = ei[e], ez[e]
-        ce = c[e]
-        H[i] += ce * za[z]
-        HX[i, 0] += ce * zb[z]
-        o, q0 = zptr[z], mptr[zt[z]]
-        for r in range(mptr[zt[z] + 1] - q0):
-            HX[i, mvar[q0 + r] + 1] += ce * zg[o + r]
+    Ht[n] = 0.0
+    for k in range(len(jr)):
+        acc = 0.0j
+        for q in range(jptr[k], jptr[k + 1]):
+            acc += c[jc[q]] * zv[js[q]]
+        HX[jr[k], jj[k]] = acc
     if want_t:                                          # only the entries that vary along the path
         k = kidx[g]
         for q in range(vptr[k], vptr[k + 1]):
             e = ve[q]
-            Ht[ei[e]] += ct[e] * za[ez[e]]
+            Ht[ei[e]] += ct[e] * zv[ez[e]]
     s = -1.0 + 0.0j
     for j in range(n + 1):
         s += patch[j] * X[j]
@@ -449,7 +474,7 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
 def _workspace_py(hd, n1):
     """The per-path scratch arrays of _coefficients / _evaluate."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js) = hd
     ne, Tu, na = len(ei), Eu.shape[0], Eu.shape[1]
     me = max(1, np.max(E)) if E.size else 1
     mu = max(1, np.max(Eu)) if Eu.size else 1
@@ -459,8 +484,8 @@ def _workspace_py(hd, n1):
     return (z(ne, np.complex128), z(ne, np.complex128), z(na, np.complex128), z(na, np.complex128),
             z((na, mu + 1), np.complex128), z((n, me + 1), np.complex128), z(md + 1, np.complex128),
             z(T, np.complex128), z(len(mvar), np.complex128), z(Tu, np.complex128), z(Tu, np.complex128),
-            np.full(4, np.nan), z(ne, np.complex128), z(len(kv), np.complex128), z(len(zp), np.complex128),
-            z(len(zp), np.complex128), z(zptr[-1], np.complex128))
+            np.full(4, np.nan), z(ne, np.complex128), z(len(kv), np.complex128),
+            z(2 * len(zp) + zptr[-1], np.complex128))
 
 
 def _velocity_py(X, t, g, hd, ws, H, HX, Ht, v):
