@@ -49,6 +49,8 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
                         "by chunk (docs/sweep.md)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the sweep already in --out-dir (its files are removed first); without it, refused")
+    p.add_argument("--resume", action="store_true",
+                   help="finish the interrupted sweep in --out-dir (the same command): only its chunks not written")
     p.add_argument("--chunk", type=int, metavar="N",
                    help="samples per chunk: the unit of work, memory and progress (default: about 1/50 of the "
                         "sweep, at most 32768 for trees and 1024 for closed loops)")
@@ -213,7 +215,8 @@ def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
     prog = report.Progress(N, enabled=not args.quiet, label=f"{PROG} sweep ")
     res = sweep(ctx.mech if ctx.mech is not None else ctx.tree, spec, qd=qd, outputs=fields, chunk=chunk,
                 scheduler=args.scheduler, n_workers=args.workers or 2, out_dir=args.out_dir, progress=prog,
-                guess=start, warm_start=False, overwrite=args.overwrite, engine=args.engine)
+                guess=start, warm_start=False, overwrite=args.overwrite, engine=args.engine,
+                resume=args.resume)
     header = _header(ctx, outputs, qd is not None)
 
     def rows():

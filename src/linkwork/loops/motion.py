@@ -34,7 +34,8 @@ from ..kinematics import Kinematics
 from ..points import point_kinematics
 from ..so3 import matvec
 from .errors import SingularityWarning
-from .singularities import classify_singularity
+from .options import check_options
+from .singularities import RATE_TOL, classify_singularity, rate_uncertainty
 
 __all__ = ["LoopMotion", "motion"]
 
@@ -76,21 +77,40 @@ class LoopMotion:
 
 def _check_rank(rep, near: float):
     if np.any(rep.direct):
-        idx = tuple(np.argwhere(np.atleast_1d(rep.direct))[0]) if np.ndim(rep.direct) else ()
+        idx = tuple(int(i) for i in np.argwhere(np.atleast_1d(rep.direct))[0]) if np.ndim(rep.direct) else ()
         raise SingularityError(f"cannot solve Φ_p q̇_p = −Φ_a q̇_a at sample {idx}: {rep.describe(idx)}; "
                                "the passive rates are not determined by the actuated rates")
     if np.any(rep.inverse):
-        idx = tuple(np.argwhere(np.atleast_1d(rep.inverse))[0]) if np.ndim(rep.inverse) else ()
+        idx = tuple(int(i) for i in np.argwhere(np.atleast_1d(rep.inverse))[0]) if np.ndim(rep.inverse) else ()
         warnings.warn(f"configuration {idx} is at an {rep.describe(idx)}", SingularityWarning, stacklevel=3)
     close = rep.near_direct(near) & ~np.asarray(rep.direct)
     if np.any(close):
-        idx = tuple(np.argwhere(np.atleast_1d(close))[0]) if np.ndim(close) else ()
+        idx = tuple(int(i) for i in np.argwhere(np.atleast_1d(close))[0]) if np.ndim(close) else ()
         warnings.warn(f"configuration {idx} is {rep.describe(idx)}: the rates are ill-conditioned",
                       SingularityWarning, stacklevel=3)
 
 
+def _check_accuracy(lm, q, rep, converged, rate_tol: float):
+    """SingularityError where the rates' relative uncertainty h (:func:`rate_uncertainty`) of a converged
+    sample exceeds ``rate_tol``; a warning where it exceeds 1e-3 ``rate_tol``."""
+    h = np.where(converged, rate_uncertainty(lm, q, rep.sigma_p), 0.0)
+    for limit, act in ((rate_tol, "raise"), (1e-3 * rate_tol, "warn")):
+        bad = h > limit
+        if not np.any(bad):
+            continue
+        idx = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0]) if np.ndim(bad) else ()
+        text = (f"sample {idx}: σ_min/|Φ_q| of Φ_p = {float(np.asarray(rep.sigma_p)[idx]):.3g} is too small "
+                f"for the solve's residual: the passive rates are uncertain by ~{float(h[idx]):.2g} of their "
+                f"size (Kantorovich h = L|Φ|/σ² > {'' if act == 'raise' else '1e-3 × '}rate_tol {rate_tol:g})")
+        if act == "raise":
+            raise SingularityError(f"cannot solve Φ_p q̇_p = −Φ_a q̇_a at {text}; a direct singularity within "
+                                   "the solver's accuracy: the passive rates are not determined")
+        warnings.warn(text, SingularityWarning, stacklevel=3)
+        return
+
+
 def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e-8,
-           near: float = 1e-3) -> LoopMotion:
+           near: float = 1e-3, rate_tol: float = RATE_TOL) -> LoopMotion:
     """Passive rates and accelerations of a :class:`~linkwork.loops.LoopSolution`, then every body's
     ω, v, α, a by the outward recursion (the module's equations).
 
@@ -101,6 +121,12 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
     a direct singularity — σ_min/σ_max of the row- and column-equilibrated Φ_p (scale-free,
     :attr:`~linkwork.loops.SingularityReport.conditioning`) below ``near`` — it warns too: the
     passive rates are up to 1/``near`` times the actuated ones and grow without bound there.
+    And the rates must be determined by the solved positions: where Kantorovich's h = L|Φ|/σ²
+    (:func:`~linkwork.loops.singularities.rate_uncertainty`, the rates' relative uncertainty from
+    the solve's residual |Φ| and the smallest singular value σ of Φ_p, scale-free) of a converged
+    sample exceeds ``rate_tol`` — a solve that stopped short of a double root, where
+    σ_min/|Φ_q| ~ 1e-6 passes the rank test — it raises SingularityError too, and above
+    1e-3 ``rate_tol`` it warns.
 
     >>> from linkwork.loops import solve
     >>> from linkwork.mechanisms.parallel import four_bar
@@ -109,12 +135,15 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
     >>> bool(abs(sol.model.phi_q(sol.q_tree) @ mot.qd_tree).max() < 1e-12)         # Φ_q q̇ = 0
     True
     """
+    check_options("motion", tol=tol, near=near, rate_tol=rate_tol)
     lm = solution.model
     q = solution.q_tree
     qa_d = lm.actuated_values(qd, "qd")
     batch = np.broadcast_shapes(q.shape[:-1], qa_d.shape[:-1])
     q = np.broadcast_to(q, batch + q.shape[-1:])
-    _check_rank(classify_singularity(lm, q, tol), near)
+    rep = classify_singularity(lm, q, tol)
+    _check_rank(rep, near)
+    _check_accuracy(lm, q, rep, np.broadcast_to(np.asarray(solution.converged, dtype=bool), batch), rate_tol)
     J = lm.phi_q(q)
     A, P = list(lm.actuated), list(lm.passive)
     Jp_pinv = np.linalg.pinv(J[..., P])

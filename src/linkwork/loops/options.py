@@ -22,7 +22,7 @@ from ..errors import InputError
 __all__ = ["check_options"]
 
 #: options that are tolerances (finite, > 0), counts (integers ≥ 1), or seeds and counts that may be 0
-POSITIVE = ("tol", "sing_tol", "jump")
+POSITIVE = ("tol", "sing_tol", "jump", "near", "rate_tol")
 COUNTS = ("max_iter", "n_starts")
 NON_NEGATIVE = ("seed", "max_halvings")
 

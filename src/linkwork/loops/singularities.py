@@ -30,7 +30,14 @@ import numpy as np
 from .mechanism import Mechanism, MechanismSpec
 from .scaling import to_unit, unit_model
 
-__all__ = ["SingularityReport", "classify_singularity", "singular_values", "numerical_rank", "equilibrated"]
+__all__ = ["SingularityReport", "classify_singularity", "singular_values", "numerical_rank", "equilibrated",
+           "rate_uncertainty", "RATE_TOL"]
+
+#: the relative change of the rate map (:func:`rate_uncertainty`) above which the passive rates are not
+#: determined by a solved configuration (``motion(..., rate_tol=)``)
+RATE_TOL = 1e-2
+#: the a-priori bound |Φ|/σ_min(Φ_p)² under which :func:`rate_uncertainty` skips the perturbation test
+RATE_SCREEN = 1e-7
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,3 +155,55 @@ def classify_singularity(lm_or_mech, q, tol: float = 1e-8, output: Sequence[str]
     nz = min(Jp.shape[-2:])
     cond = se[..., nz - 1] / np.maximum(se[..., 0], 1e-300) if nz else np.full(Jp.shape[:-2], np.inf)
     return SingularityReport(rp < len(lm.passive), inverse, rp, ra, smin(sp_), smin(sa), cond)
+
+
+def _lipschitz(um, qu, P, h: float = 1e-5) -> np.ndarray:
+    """L ≥ |Φ_p(q + x) − Φ_p(q)|₂ / |x| near q (k, nq), the unit model's: √(Σ_j |∂Φ_p/∂q_j|₂²) over the
+    passive q_j, each derivative by a central difference of step h."""
+    L2 = np.zeros(qu.shape[0])
+    for j in P:
+        qp, qm = qu.copy(), qu.copy()
+        qp[:, j] += h
+        qm[:, j] -= h
+        L2 += singular_values((um.phi_q(qp, P) - um.phi_q(qm, P)) / (2 * h))[:, 0] ** 2
+    return np.sqrt(L2)
+
+
+def rate_uncertainty(lm_or_mech, q, sigma_p=None, screen: float = RATE_SCREEN) -> np.ndarray:
+    """The relative uncertainty of the passive rates at a solved q (..., nq), Kantorovich's
+
+        h = L · r / σ²,   r = max(|Φ(q)|₂, 8 ε),  σ = σ_min(Φ_p),  L = Lipschitz constant of Φ_p
+
+    all in the unit model (:mod:`linkwork.loops.scaling`), so h is scale-free.  The solve leaves q
+    within η ≈ r / σ of a root; over that distance Φ_p changes by L η, so the rates
+    q̇_p = −Φ_p⁺ Φ_a q̇_a change by ≈ L η / σ = h relative to themselves, and for h ≤ ½ Newton's
+    theorem (Kantorovich) certifies a root in the ball at which Φ_p is regular.  At a direct
+    singularity the solve stopped short of (a double root: LM converges linearly, |Φ| ~ 1e-12 at
+    σ ~ 1e-6) h ≈ ½: the rates are not determined; at a regular configuration h ~ 1e-16.  Samples
+    whose r / σ_rel² (``sigma_p``: :attr:`SingularityReport.sigma_p`, computed when None) stays
+    below ``screen`` get h = 0 (L is then not estimated: one Φ_q per passive coordinate).
+
+    >>> import numpy as np
+    >>> from linkwork.loops import solve
+    >>> from linkwork.mechanisms.parallel import four_bar
+    >>> lm = four_bar(4.0, 2.0, 3.0, 3.0).compile()      # s + l = p + q: a change point at θ2 = π
+    >>> [bool(rate_uncertainty(lm, solve(lm.mechanism, {"theta2": t}).q_tree) > RATE_TOL) for t in (2.0, np.pi)]
+    [False, True]
+    """
+    lm = lm_or_mech.compile() if isinstance(lm_or_mech, (Mechanism, MechanismSpec)) else lm_or_mech
+    P = list(lm.passive)
+    um, qu = unit_model(lm), to_unit(lm, np.asarray(q, dtype=float))
+    batch, qu = qu.shape[:-1], qu.reshape(-1, qu.shape[-1])
+    out = np.zeros(qu.shape[0])
+    if not P or not lm.actuated or not qu.shape[0]:
+        return out.reshape(batch)
+    r = np.maximum(np.sqrt(np.sum(um.phi(qu) ** 2, axis=-1)), 8 * np.finfo(float).eps)
+    if sigma_p is None:
+        sigma_p = classify_singularity(lm, q).sigma_p
+    sig = np.broadcast_to(np.asarray(sigma_p, dtype=float), batch).reshape(-1)
+    sel = np.flatnonzero(~(r / np.maximum(sig, 1e-300) ** 2 <= screen))
+    if sel.size:
+        s = singular_values(um.phi_q(qu[sel], P))[:, -1]
+        h = _lipschitz(um, qu[sel], P) * r[sel] / np.maximum(s, 1e-300) ** 2
+        out[sel] = np.where(np.isnan(h), np.inf, h)
+    return out.reshape(batch)

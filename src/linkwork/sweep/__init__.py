@@ -39,12 +39,19 @@ Per chunk:
   none before), in up to :data:`RETRIES` rounds; samples that still do not
   assemble have ``converged = False`` and NaN outputs (their actuated inputs are
   kept in ``q``).  Then :func:`linkwork.motion` for the rates (``qd``, ``qdd``);
-  samples at a direct singularity keep their positions and get NaN rates.  The
+  samples at a direct singularity (or within the solver's accuracy of one) keep their
+  positions and get NaN rates.  The
   tree's kinematics of the solved coordinates comes from the tree engine above;
 * **closed loops over a grid of two or more ranges**: one assembly mode, by continuation
   from neighbours (:func:`linkwork.loops.grid.solve_grid`, solved once per process, each
   chunk taking its rows; see :mod:`linkwork.sweep.chunk`): samples not reached from the
   seed without crossing a singularity are not assembled, revolute angles wrapped to (−π, π].
+
+An ``out_dir`` is written safely (:mod:`~linkwork.sweep.store`): the manifest first, the files
+with their blocks allocated (a full disk is one InputError naming the directory and the bytes,
+before any chunk runs), chunks by ordinary file writes, each journalled once written; an
+interrupted sweep is refused by :func:`load_sweep` (``partial=True`` marks the missing samples)
+and ``sweep(..., resume=True)`` finishes it, bit for bit.
 
 >>> import numpy as np, linkwork as lw
 >>> from linkwork.sweep import sweep

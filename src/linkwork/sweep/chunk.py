@@ -39,6 +39,7 @@ from ..errors import ConvergenceError, SingularityError
 from ..kinematics import Kinematics
 from ..loops import LoopSolution, LoopWarning, SingularityWarning, classify_singularity, motion, solve
 from ..loops.grid import solve_grid
+from ..loops.singularities import RATE_TOL, rate_uncertainty
 from ..model import Model
 from ..platform import frame_of_points
 from ..points import point_kinematics
@@ -197,9 +198,10 @@ def _loop_rates(mech, plan: ChunkPlan, q, conv, res, it, qd, qdd, caught: list):
         mot = attempt(rows)
     except SingularityError:
         rep = classify_singularity(lm, q[rows])
-        rows = rows[~np.asarray(rep.direct, dtype=bool)]
-        text = (f"{int(np.sum(rep.direct))} sample(s) at a direct singularity: their rates are not determined "
-                "(NaN)")
+        bad = np.asarray(rep.direct, dtype=bool) | (rate_uncertainty(lm, q[rows], rep.sigma_p) > RATE_TOL)
+        rows = rows[~bad]
+        text = (f"{int(np.sum(bad))} sample(s) at a direct singularity (or within the solver's accuracy of one): "
+                "their rates are not determined (NaN)")
         caught.append(warnings.WarningMessage(SingularityWarning(text), SingularityWarning, __file__, 0))
         if not rows.size:
             return qdt, qddt

@@ -95,16 +95,19 @@ class Plan:
     out_dir: Path | None = None
     write: str = "client"
     overwrite: bool = False
+    resume: bool = False
 
     @property
     def kind(self) -> str:
         return self.task.kind
 
-    def jobs(self, remote: bool):
-        """The chunks as :class:`Job` s; ``remote``: they run on workers (who write only with
-        ``write="workers"``)."""
+    def jobs(self, remote: bool, skip=()):
+        """The chunks as :class:`Job` s, but those whose index is in ``skip`` (written already: a resumed
+        sweep); ``remote``: they run on workers (who write only with ``write="workers"``)."""
         d = self.out_dir
         for i, (lo, hi) in enumerate(self.chunks):
+            if i in skip:
+                continue
             x = self.source if isinstance(self.source, Grid) else self.source[lo:hi]
             r1 = None if self.qd is None else (self.qd if self.qd.ndim == 1 else self.qd[lo:hi])
             r2 = None if self.qdd is None else (self.qdd if self.qdd.ndim == 1 else self.qdd[lo:hi])
@@ -161,12 +164,21 @@ def _guess_vector(lm, tree: Model, guess):
     return g
 
 
-def _out_dir(out_dir, overwrite: bool) -> Path | None:
+def _out_dir(out_dir, overwrite: bool, resume: bool = False) -> Path | None:
     if out_dir is None:
+        if resume:
+            raise InputError("resume=True finishes the sweep in an out_dir; give out_dir")
         return None
     d = Path(out_dir)
     if d.exists() and not d.is_dir():
         raise InputError(f"out_dir {str(d)!r} is a file, not a directory")
+    if resume:
+        if overwrite:
+            raise InputError("resume=True and overwrite=True contradict each other: resume keeps the chunks "
+                             "written, overwrite removes them")
+        if not (d / MANIFEST).exists():
+            raise InputError(f"{d}: no {MANIFEST} here, no sweep to resume")
+        return d
     if (d / MANIFEST).exists():
         if not overwrite:
             raise InputError(f"{d} already holds a sweep ({MANIFEST}); pass overwrite=True (on the command line "
@@ -200,7 +212,7 @@ def check_scheduler(scheduler) -> None:
 def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, chunk: int | None = None,
               scheduler=None, n_workers: int = 2, out_dir=None, guess=None, warm_start: bool = True,
               tol: float = 1e-12, max_iter: int = 60, engine: str = "auto", threads: int | None = None,
-              write: str = "client", overwrite: bool = False) -> Plan:
+              write: str = "client", overwrite: bool = False, resume: bool = False) -> Plan:
     """Check every argument of :func:`linkwork.sweep` (same meanings) and return the :class:`Plan`.
 
     Nothing is computed or written here; errors are :class:`~linkwork.errors.InputError`.
@@ -234,4 +246,4 @@ def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, c
                      int(max_iter))
     chunks = tuple((lo, min(N, lo + chunk)) for lo in range(0, N, chunk))
     return Plan(system, tree, task, src, N, rd, rdd, chunk, chunks, inputs_doc, body_names, scheduler, n_workers,
-                _out_dir(out_dir, overwrite), write, overwrite)
+                _out_dir(out_dir, overwrite, bool(resume)), write, overwrite, bool(resume))

@@ -20,6 +20,7 @@ from __future__ import annotations
 import copyreg
 import hashlib
 import io
+import json
 import logging
 import pickle
 import re
@@ -40,7 +41,10 @@ from ..loops import LoopWarning
 from ..report import Progress
 from .chunk import KIN_ARRAYS, ChunkOut, run_chunk
 from .plan import Job, Plan, make_plan
-from .store import MANIFEST, SweepResult, load_sweep, manifest, preallocate, write_chunk, write_json
+from .fields import file_names
+from .inputs import Grid
+from .store import (JOURNAL, MANIFEST, SweepResult, load_sweep, manifest, preallocate, record_chunk, remove_sweep,
+                    write_chunk, write_json, written_chunks)
 
 __all__ = ["sweep", "execute", "dumps", "remote_chunk", "DIST_HINT"]
 
@@ -154,7 +158,7 @@ def _client(scheduler, n_workers: int):
                      f"dask.distributed.Client or a cluster, got {type(scheduler).__name__}")
 
 
-def _run_dask(client, plan: Plan, consume) -> None:
+def _run_dask(client, plan: Plan, consume, skip=()) -> None:
     """Run the plan's jobs on the client's workers, at most 2 per worker thread in flight (memory stays bounded)."""
     dist = _distributed()
     payload = dumps(plan.system)
@@ -162,7 +166,7 @@ def _run_dask(client, plan: Plan, consume) -> None:
     [sys_future] = client.scatter([payload], broadcast=True, hash=False)
     window = max(2, 2 * (sum(client.nthreads().values()) or 1))
     tag = uuid.uuid4().hex[:8]
-    it = plan.jobs(True)
+    it = plan.jobs(True, skip)
     live = set()
 
     def submit():
@@ -221,9 +225,9 @@ def _progress(progress, N):
 class _Gather:
     """Takes each chunk's output: into the gathered arrays or the out_dir, counting failures and warnings."""
 
-    def __init__(self, plan: Plan, bar):
+    def __init__(self, plan: Plan, bar, failed: int = 0):
         self.plan, self.bar = plan, bar
-        self.failed = 0
+        self.failed = failed
         self.warnings: dict = {}
         self.arrays = None if plan.out_dir is not None else {
             f.name: np.empty((plan.n, *f.shape), np.dtype(f.dtype)) for f in plan.task.fields}
@@ -235,6 +239,8 @@ class _Gather:
                     self.arrays[k][out.lo:out.hi] = v
             else:
                 write_chunk(self.plan.out_dir, self.plan.task.fields, out.lo, out.hi, out.fields)
+        if self.plan.out_dir is not None:                  # written (here, or by the worker): journal it
+            record_chunk(self.plan.out_dir, out.index, out.lo, out.hi, out.n_failed)
         self.failed += out.n_failed
         for cat, msg, count in out.warnings:
             key = (cat, re.sub(r"\d+", "#", msg)[:80])
@@ -257,27 +263,89 @@ def _rewarn(collected: dict) -> None:
         warnings.warn(msg + more, category, stacklevel=4)
 
 
+# ----------------------------------------------------------------------------- out_dir: start or resume
+def fingerprint(plan: Plan) -> str:
+    """SHA-256 of what a sweep's numbers depend on: the system (:func:`dumps`), the input, rate and guess
+    arrays, the manifest's description of inputs, fields, chunks and engine, and the solver options — a
+    resumed sweep must match it."""
+    h = hashlib.sha256(dumps(plan.system))
+    src = None if isinstance(plan.source, Grid) else plan.source
+    for a in (src, plan.qd, plan.qdd, plan.task.guess):
+        a = None if a is None else np.ascontiguousarray(a)
+        h.update(b"-" if a is None else f"{a.dtype}{a.shape}".encode() + a.tobytes())
+    doc = manifest(plan, False, 0, "", 0.0)
+    keys = ("n", "chunk", "input_names", "inputs", "q_names", "bodies", "rates", "engine", "fields", "chunks")
+    h.update(json.dumps([{k: doc[k] for k in keys}, plan.task.warm_start, plan.task.tol, plan.task.max_iter],
+                        sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _start(plan: Plan, fp: str) -> None:
+    """A fresh out_dir: the manifest first (``complete: false``), then the allocated files; a full disk
+    leaves nothing behind."""
+    d = plan.out_dir
+    d.mkdir(parents=True, exist_ok=True)
+    write_json(d / MANIFEST, manifest(plan, False, 0, None, 0.0, fp))
+    try:
+        preallocate(d, plan.task.fields, plan.n)
+    except BaseException:
+        remove_sweep(d)
+        raise
+
+
+def _resume(plan: Plan, fp: str) -> dict:
+    """{index: n_failed} of the chunks already written in the plan's out_dir, after checking that the sweep
+    there is this one (the fingerprint) and that its files are all there, of the right shape."""
+    d = plan.out_dir
+    try:
+        man = json.loads((d / MANIFEST).read_text(encoding="utf-8"))
+        assert isinstance(man, dict)
+    except (OSError, ValueError, AssertionError):
+        raise InputError(f"{d / MANIFEST}: cannot be read as a sweep manifest; nothing to resume") from None
+    if man.get("fingerprint") != fp:
+        raise InputError(f"{d}: the sweep there was made by another call (system, inputs, outputs, chunk or "
+                         "options differ); resume needs the same call, or overwrite=True to replace it")
+    files = file_names(plan.task.fields)
+    for f in plan.task.fields:
+        try:
+            a = np.load(d / files[f.name], mmap_mode="r")
+            ok = a.shape == (plan.n, *f.shape) and a.dtype == np.dtype(f.dtype)
+        except (OSError, ValueError):
+            ok = False
+        if not ok:
+            raise InputError(f"{d}: {files[f.name]} is missing or damaged; the sweep cannot be resumed "
+                             "(overwrite=True starts it again)")
+    if man.get("complete") is True:
+        return {i: (int(man.get("n_failed", 0)) if i == 0 else 0) for i in range(len(plan.chunks))}
+    return written_chunks(d, plan.chunks)
+
+
 # ----------------------------------------------------------------------------- the sweep
 def execute(plan: Plan, progress=True, t0: float | None = None) -> SweepResult:
-    """Run a :class:`~linkwork.sweep.plan.Plan`: every chunk, gathered in memory or written to its out_dir."""
+    """Run a :class:`~linkwork.sweep.plan.Plan`: every chunk, gathered in memory or written to its out_dir
+    (each chunk journalled once written; with ``plan.resume`` only the chunks not written yet)."""
     t0 = time.perf_counter() if t0 is None else t0
-    d = plan.out_dir
+    d, done, fp = plan.out_dir, {}, None
     if d is not None:
-        preallocate(d, plan.task.fields, plan.n)
+        fp = fingerprint(plan)
+        if plan.resume:
+            done = _resume(plan, fp)
+        else:
+            _start(plan, fp)
     bar = _progress(progress, plan.n)
-    gather = _Gather(plan, bar)
+    gather = _Gather(plan, bar, sum(done.values()))
     where = "in-process"
     try:
-        with _client(plan.scheduler, plan.n_workers) as (client, where):
-            if d is not None:
-                write_json(d / MANIFEST, manifest(plan, False, 0, where, 0.0))
+        if done:
+            bar.update(sum(plan.chunks[i][1] - plan.chunks[i][0] for i in done))
+        with _client(plan.scheduler if len(done) < len(plan.chunks) else None, plan.n_workers) as (client, where):
             if client is None:
                 reuse: dict = {}
-                for job in plan.jobs(False):
+                for job in plan.jobs(False, done):
                     gather(run_chunk(plan.system, plan.task, job, reuse))
             else:
                 plan = plan.on_workers()
-                _run_dask(client, plan, gather)
+                _run_dask(client, plan, gather, done)
     finally:
         bar.close()
     elapsed = time.perf_counter() - t0
@@ -285,10 +353,11 @@ def execute(plan: Plan, progress=True, t0: float | None = None) -> SweepResult:
     if gather.failed:
         warnings.warn(f"{gather.failed} of {plan.n} samples did not assemble (their outputs are nan)",
                       LoopWarning, stacklevel=3)
-    man = manifest(plan, True, gather.failed, where, elapsed)
+    man = manifest(plan, True, gather.failed, where, elapsed, fp)
     fields = gather.arrays
     if d is not None:
         write_json(d / MANIFEST, man)
+        (d / JOURNAL).unlink(missing_ok=True)
         fields = load_sweep(d).fields
     task = plan.task
     return SweepResult(fields, plan.n, task.input_names, tuple(plan.tree.q_names), plan.body_names,
@@ -299,7 +368,8 @@ def execute(plan: Plan, progress=True, t0: float | None = None) -> SweepResult:
 def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = None, bodies=None,
           chunk: int | None = None, scheduler=None, n_workers: int = 2, out_dir=None, progress=True,
           guess=None, warm_start: bool = True, tol: float = 1e-12, max_iter: int = 60, engine: str = "auto",
-          threads: int | None = None, write: str = "client", overwrite: bool = False) -> SweepResult:
+          threads: int | None = None, write: str = "client", overwrite: bool = False,
+          resume: bool = False) -> SweepResult:
     """Kinematics of a tree, or solved closed loops, at N samples, chunk by chunk, in-process or on Dask.
 
     ``system``: a :class:`~linkwork.model.Model` (a tree) or a
@@ -347,7 +417,11 @@ def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = 
     fields are read-only memory maps.  ``write="workers"`` lets the workers write
     their chunks themselves (``out_dir`` must then be a directory they see — always
     true for ``"local"``); by default the calling process writes.  An ``out_dir``
-    holding a sweep is refused unless ``overwrite=True``.
+    holding a sweep is refused unless ``overwrite=True``.  Each chunk written is journalled
+    (``chunks-written.jsonl``) until the sweep ends; ``resume=True`` finishes an interrupted sweep
+    in ``out_dir`` — the same call (checked by the manifest's ``fingerprint``) — computing only the
+    chunks not written, to the same bits as an uninterrupted run.  A full disk is one InputError
+    naming ``out_dir`` and the bytes needed (the files are allocated before any chunk runs).
 
     ``progress``: True (a bar on stderr when it is a terminal), False, a callable
     ``f(done, total)``, or an object with ``update(n)``/``close()``.  Closed loops:
@@ -368,5 +442,6 @@ def sweep(system, inputs, *, qd=None, qdd=None, outputs: Sequence[str] | None = 
     t0 = time.perf_counter()
     plan = make_plan(system, inputs, qd=qd, qdd=qdd, outputs=outputs, bodies=bodies, chunk=chunk,
                      scheduler=scheduler, n_workers=n_workers, out_dir=out_dir, guess=guess, warm_start=warm_start,
-                     tol=tol, max_iter=max_iter, engine=engine, threads=threads, write=write, overwrite=overwrite)
+                     tol=tol, max_iter=max_iter, engine=engine, threads=threads, write=write, overwrite=overwrite,
+                     resume=resume)
     return execute(plan, progress, t0)

@@ -1,9 +1,12 @@
 """Where a sweep's numbers go: the :class:`SweepResult`, and an ``out_dir`` of ``.npy`` files with a manifest.
 
-With ``out_dir=``, each field is one ``.npy`` file, preallocated (:func:`preallocate`)
-and filled chunk by chunk (:func:`write_chunk`), described by ``manifest.json``
-(:func:`manifest`; written with ``"complete": false`` first and ``true`` at the
-end); :func:`load_sweep` memory-maps them back.  The format is docs/sweep.md's.
+With ``out_dir=``, each field is one ``.npy`` file, preallocated with real blocks
+(:func:`preallocate`) and filled chunk by chunk with ordinary file writes (:func:`write_chunk`;
+never a memory map, so a full disk is an error here, not a SIGBUS), described by
+``manifest.json`` (:func:`manifest`; written with ``"complete": false`` first and ``true`` at
+the end); each chunk written is appended to the journal :data:`JOURNAL` (:func:`record_chunk`,
+:func:`written_chunks`: what a resumed sweep skips); :func:`load_sweep` memory-maps them back.
+The format is docs/sweep.md's.
 
 >>> manifest_text({"format": FORMAT, "n": 3, "chunks": [{"index": 0, "start": 0, "stop": 3}]}).splitlines()[2]
 ' "n": 3,'
@@ -11,9 +14,11 @@ end); :func:`load_sweep` memory-maps them back.  The format is docs/sweep.md's.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
+import shutil
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,11 +30,14 @@ from ..errors import InputError
 from ..report import package_version
 from .fields import file_names
 
-__all__ = ["SweepResult", "load_sweep", "remove_sweep", "MANIFEST", "FORMAT", "FORMAT_VERSION", "preallocate", "write_chunk",
+__all__ = ["SweepResult", "load_sweep", "remove_sweep", "MANIFEST", "JOURNAL", "FORMAT", "FORMAT_VERSION",
+           "preallocate", "write_chunk", "write_rows", "record_chunk", "written_chunks", "field_bytes", "no_space",
            "manifest", "manifest_text", "write_json"]
 
 #: the name of the manifest in an ``out_dir``, and its format tag
 MANIFEST = "manifest.json"
+#: the journal of the chunks written so far (one JSON line per chunk), beside the manifest until the sweep ends
+JOURNAL = "chunks-written.jsonl"
 FORMAT = "linkwork.sweep"
 FORMAT_VERSION = 1
 
@@ -47,6 +55,8 @@ class SweepResult:
     kinematics fields (``p_WB`` …).  ``n_failed``: samples that did not assemble (closed
     loops; their outputs are NaN).  ``chunks``: (start, stop) of every chunk.
     ``elapsed``: seconds the sweep took (cluster start-up included for ``"local"``).
+    ``missing``: None, or — for an unfinished sweep read with ``load_sweep(d, partial=True)`` — a
+    boolean (N,) marking the samples of chunks not written (NaN in every float field).
     """
 
     fields: Mapping[str, np.ndarray]
@@ -61,6 +71,7 @@ class SweepResult:
     out_dir: Path | None = None
     manifest: dict = field(default_factory=dict)
     elapsed: float = 0.0
+    missing: np.ndarray | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -80,17 +91,22 @@ class SweepResult:
         return self.n / self.elapsed if self.elapsed > 0 else math.inf
 
     @classmethod
-    def load(cls, out_dir) -> "SweepResult":
-        """The sweep written to ``out_dir`` (its arrays memory-mapped, read-only)."""
-        return load_sweep(out_dir)
+    def load(cls, out_dir, partial: bool = False) -> "SweepResult":
+        """The sweep written to ``out_dir`` (its arrays memory-mapped, read-only; :func:`load_sweep`)."""
+        return load_sweep(out_dir, partial)
 
     def __repr__(self) -> str:
         where = f", out_dir={str(self.out_dir)!r}" if self.out_dir is not None else ""
         return f"SweepResult(n={self.n}, fields={list(self.fields)}{where})"
 
 
-def load_sweep(out_dir) -> SweepResult:
-    """Read a sweep written with ``out_dir=``: the manifest, and each field's ``.npy`` memory-mapped."""
+def load_sweep(out_dir, partial: bool = False) -> SweepResult:
+    """Read a sweep written with ``out_dir=``: the manifest, and each field's ``.npy`` memory-mapped.
+
+    A sweep that did not finish (``complete: false``) is refused — its unwritten rows are not results —
+    unless ``partial=True``: then the fields are read into memory with the samples of the chunks not
+    written (per the journal, :data:`JOURNAL`) set to NaN (float fields; others keep 0), marked in
+    ``missing``, and ``n_failed`` counts the written chunks' failures only."""
     d = Path(out_dir)
     try:
         man = json.loads((d / MANIFEST).read_text(encoding="utf-8"))
@@ -101,7 +117,7 @@ def load_sweep(out_dir) -> SweepResult:
     if not isinstance(man, dict):
         raise InputError(f"{d / MANIFEST}: not a {FORMAT} manifest (not a JSON object)")
     try:
-        return _from_manifest(d, man)
+        return _from_manifest(d, man, partial)
     except InputError:
         raise
     except (KeyError, TypeError, ValueError, OSError) as e:
@@ -109,24 +125,47 @@ def load_sweep(out_dir) -> SweepResult:
             from None
 
 
-def _from_manifest(d: Path, man: dict) -> SweepResult:
+def _partial_fields(d: Path, man: dict, fields: dict, chunks: tuple):
+    """(fields in memory with unwritten rows NaN, the missing mask, the written chunks' n_failed)."""
+    done = written_chunks(d, chunks)
+    missing = np.ones(int(man["n"]), dtype=bool)
+    for i in done:
+        missing[chunks[i][0]:chunks[i][1]] = False
+    out = {}
+    for k, v in fields.items():
+        a = np.array(v)
+        if np.issubdtype(a.dtype, np.floating):
+            a[missing] = np.nan
+        out[k] = a
+    warnings.warn(f"{d}: the sweep written here did not finish: {len(done)} of {len(chunks)} chunks written; "
+                  f"{int(missing.sum())} samples are missing (NaN, `missing`)", stacklevel=4)
+    return out, missing, sum(done.values())
+
+
+def _from_manifest(d: Path, man: dict, partial: bool = False) -> SweepResult:
     """The SweepResult a (format-checked) manifest describes."""
     if man.get("format") != FORMAT:
         raise InputError(f"{d / MANIFEST}: not a {FORMAT} manifest (format {man.get('format')!r})")
-    if not man.get("complete", False):
-        warnings.warn(f"{d}: the sweep written here did not finish (manifest says complete: false); "
-                      "samples of chunks not written are zero", stacklevel=3)
+    chunks = tuple((c["start"], c["stop"]) for c in man["chunks"])
+    complete = man.get("complete", False) is True
+    if not complete and not partial:
+        k = len(written_chunks(d, chunks))
+        raise InputError(f"{d}: the sweep written here did not finish ({k} of {len(chunks)} chunks written); "
+                         "finish it with sweep(..., out_dir=, resume=True) (linkwork sweep … --resume), or read "
+                         "what was written with load_sweep(dir, partial=True)")
     fields = {k: np.load(d / f["file"], mmap_mode="r") for k, f in man["fields"].items()}
+    missing, n_failed = None, man.get("n_failed", 0)
+    if not complete:
+        fields, missing, n_failed = _partial_fields(d, man, fields, chunks)
     return SweepResult(fields, man["n"], tuple(man["input_names"]), tuple(man["q_names"]), tuple(man["bodies"]),
                        {k: f["unit"] for k, f in man["fields"].items()},
                        {k: f["description"] for k, f in man["fields"].items()},
-                       tuple((c["start"], c["stop"]) for c in man["chunks"]), man.get("n_failed", 0), d, man,
-                       man.get("elapsed_s", 0.0))
+                       chunks, n_failed, d, man, man.get("elapsed_s", 0.0), missing)
 
 
 def remove_sweep(d: Path) -> list:
     """Delete the sweep written in ``d`` — the ``.npy`` files its manifest names (plain file names in ``d``
-    only: nothing outside it, nothing the manifest did not write) and the manifest — and return the names
+    only: nothing outside it, nothing the manifest did not write), the journal and the manifest — and return the names
     removed.  A manifest that cannot be read is removed alone (its files are unknown)."""
     man_path = d / MANIFEST
     try:
@@ -139,32 +178,158 @@ def remove_sweep(d: Path) -> list:
         if isinstance(name, str) and name.endswith(".npy") and Path(name).name == name and (d / name).is_file():
             (d / name).unlink()
             removed.append(name)
-    if man_path.exists():
-        man_path.unlink()
-        removed.append(MANIFEST)
+    for name in (JOURNAL, MANIFEST):
+        if (d / name).exists():
+            (d / name).unlink()
+            removed.append(name)
     return removed
 
 
+#: errno values that mean "the file system cannot hold the output"
+NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC), errno.EFBIG)
+
+
+def field_bytes(fields, n: int) -> int:
+    """The bytes of the fields' data for n samples (the ``.npy`` headers aside)."""
+    return sum(n * math.prod(f.shape) * np.dtype(f.dtype).itemsize for f in fields)
+
+
+def no_space(d: Path, what: str, need: int) -> InputError:
+    """The one error of a full disk (or quota, or file-size limit) under ``d``."""
+    try:
+        free = f"{shutil.disk_usage(d).free:,} bytes free"
+    except OSError:
+        free = "free space unknown"
+    return InputError(f"out_dir {str(d)!r}: not enough space for {what}: it needs {need:,} bytes ({free}); "
+                      "free some space (or choose another out_dir) and resume with resume=True (--resume)")
+
+
+def _allocate(fh, size: int) -> None:
+    """Give the open file ``size`` bytes of real blocks (os.posix_fallocate), so a full disk shows here,
+    as ENOSPC, and never later as SIGBUS; where the file system cannot, the file is only extended (the
+    chunks are then written with file writes, whose ENOSPC is caught as well)."""
+    fh.flush()
+    if hasattr(os, "posix_fallocate"):
+        try:
+            os.posix_fallocate(fh.fileno(), 0, size)
+            return
+        except OSError as e:
+            if e.errno in NO_SPACE:
+                raise
+    fh.truncate(size)
+
+
 def preallocate(d: Path, fields, n: int) -> None:
-    """Create ``d`` and one zero-filled ``.npy`` file (n, …) per field."""
+    """Create ``d`` and one zero-filled ``.npy`` file (n, …) per field, its blocks allocated.
+
+    Free space is checked first, then each file gets its blocks (:func:`_allocate`); a full disk is
+    one :class:`~linkwork.errors.InputError` naming ``d`` and the bytes needed, and the files made so
+    far are removed."""
     d.mkdir(parents=True, exist_ok=True)
     files = file_names(fields)
-    for f in fields:
-        np.lib.format.open_memmap(d / files[f.name], mode="w+", dtype=np.dtype(f.dtype), shape=(n, *f.shape)).flush()
+    need = field_bytes(fields, n)
+    try:
+        if shutil.disk_usage(d).free < need:
+            raise no_space(d, f"the sweep's {len(fields)} output files", need)
+    except OSError:
+        pass
+    made = []
+    try:
+        for f in fields:
+            path = d / files[f.name]
+            dt = np.dtype(f.dtype)
+            with open(path, "wb") as fh:
+                made.append(path)
+                np.lib.format.write_array_header_1_0(fh, {"descr": np.lib.format.dtype_to_descr(dt),
+                                                          "fortran_order": False, "shape": (n, *f.shape)})
+                _allocate(fh, fh.tell() + n * math.prod(f.shape) * dt.itemsize)
+    except OSError as e:
+        for path in made:
+            path.unlink(missing_ok=True)
+        if e.errno in NO_SPACE:
+            raise no_space(d, f"the sweep's {len(fields)} output files", need) from None
+        raise
+
+
+def _data_offset(fh, path: Path):
+    """(offset of the data, shape, dtype) of an open ``.npy`` file."""
+    version = np.lib.format.read_magic(fh)
+    read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+    shape, fortran, dtype = read(fh)
+    if fortran:
+        raise InputError(f"{path}: not a file this sweep wrote (Fortran order)")
+    return fh.tell(), shape, dtype
+
+
+def write_rows(path: Path, lo: int, v) -> None:
+    """Write rows lo, lo + 1, … of the ``.npy`` file ``path`` with ordinary file writes (no memory map:
+    a full disk is an OSError here, not a SIGBUS)."""
+    with open(path, "r+b", buffering=0) as fh:
+        offset, shape, dtype = _data_offset(fh, path)
+        a = np.ascontiguousarray(v, dtype=dtype)
+        if a.shape[1:] != tuple(shape[1:]) or lo + a.shape[0] > shape[0]:
+            raise InputError(f"{path}: rows {lo}..{lo + a.shape[0]} of shape {a.shape[1:]} do not fit {shape}")
+        buf = memoryview(a).cast("B")
+        fh.seek(offset + lo * math.prod(shape[1:]) * dtype.itemsize)
+        while buf:
+            k = fh.write(buf)
+            if not k:
+                raise OSError(errno.ENOSPC, "short write", str(path))
+            buf = buf[k:]
 
 
 def write_chunk(d: Path, fields, lo: int, hi: int, values: Mapping) -> None:
-    """Write samples [lo, hi) of each field's values into its ``.npy`` file in ``d``."""
+    """Write samples [lo, hi) of each field's values into its ``.npy`` file in ``d`` (:func:`write_rows`);
+    a full disk is one InputError naming ``d`` and the bytes."""
     files = file_names(fields)
     for k, v in values.items():
-        mm = np.lib.format.open_memmap(d / files[k], mode="r+")
-        mm[lo:hi] = v
-        mm.flush()
-        del mm
+        try:
+            write_rows(d / files[k], lo, v)
+        except OSError as e:
+            if e.errno in NO_SPACE:
+                raise no_space(d, f"samples {lo}..{hi} of {k!r}", int(np.asarray(v).nbytes)) from None
+            raise
 
 
-def manifest(plan, complete: bool, n_failed: int, where: str, elapsed: float) -> dict:
-    """The manifest of a :class:`~linkwork.sweep.plan.Plan`'s ``out_dir`` (docs/sweep.md)."""
+# ----------------------------------------------------------------------------- the journal of written chunks
+def record_chunk(d: Path, index: int, lo: int, hi: int, n_failed: int) -> None:
+    """Append one line {"index", "start", "stop", "n_failed"} to ``d``/:data:`JOURNAL` — after the
+    chunk's rows are in every file, so a chunk listed there is written."""
+    line = json.dumps({"index": int(index), "start": int(lo), "stop": int(hi), "n_failed": int(n_failed)}) + "\n"
+    try:
+        fd = os.open(d / JOURNAL, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, line.encode("ascii"))
+        finally:
+            os.close(fd)
+    except OSError as e:
+        if e.errno in NO_SPACE:
+            raise no_space(d, f"the record of chunk {index}", len(line)) from None
+        raise
+
+
+def written_chunks(d: Path, chunks) -> dict:
+    """{index: n_failed} of the chunks the journal lists (lines that do not parse, or name a chunk that is
+    not ``chunks[index]``, are ignored: a line torn by a kill is not a chunk written)."""
+    try:
+        text = (d / JOURNAL).read_text(encoding="ascii", errors="replace")
+    except FileNotFoundError:
+        return {}
+    done = {}
+    for line in text.splitlines():
+        try:
+            r = json.loads(line)
+            i = int(r["index"])
+            if 0 <= i < len(chunks) and tuple(chunks[i]) == (int(r["start"]), int(r["stop"])):
+                done[i] = int(r["n_failed"])
+        except (ValueError, KeyError, TypeError):
+            continue
+    return done
+
+
+def manifest(plan, complete: bool, n_failed: int, where: str, elapsed: float, fingerprint: str | None = None) -> dict:
+    """The manifest of a :class:`~linkwork.sweep.plan.Plan`'s ``out_dir`` (docs/sweep.md); ``fingerprint``:
+    the digest of the system, inputs and options that a resumed sweep must match."""
     task = plan.task
     files = file_names(task.fields)
     n = plan.n
@@ -180,7 +345,8 @@ def manifest(plan, complete: bool, n_failed: int, where: str, elapsed: float) ->
                             **({"column_units": list(f.column_units)} if f.column_units else {})}
                    for f in task.fields},
         "chunks": [{"index": i, "start": lo, "stop": hi} for i, (lo, hi) in enumerate(plan.chunks)],
-        "n_failed": n_failed, "scheduler": where, "elapsed_s": round(elapsed, 6),
+        "n_failed": n_failed, "scheduler": where, "elapsed_s": round(elapsed, 6), "fingerprint": fingerprint,
+        **({} if complete else {"journal": JOURNAL}),
     }
 
 
