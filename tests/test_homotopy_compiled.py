@@ -12,8 +12,8 @@ import sympy
 
 from linkwork.errors import InputError
 from linkwork.homotopy import PolySystem, solve_polynomials, start_solutions, track_paths
-from linkwork.homotopy.compiled import (ENDGAME, FAILED, INFINITY, REACHED, AtomHomotopy, atom_coefficients, atom_form,
-                                        total_degree_homotopy, track_compiled)
+from linkwork.homotopy.atoms import atom_coefficients, atom_form
+from linkwork.homotopy.compiled import ENDGAME, FAILED, INFINITY, REACHED, AtomHomotopy, total_degree_homotopy, track_compiled
 from linkwork.homotopy.parameter import ParameterFamily, track_parameters
 from linkwork.homotopy.solve import square_up_coefficients
 from linkwork.homotopy.tracker import homotopy_eval, projective_starts, projective_terms, random_patch, track

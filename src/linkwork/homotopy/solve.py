@@ -96,9 +96,14 @@ def square_up_coefficients(C, degrees, n: int, seed: int = 0) -> np.ndarray:
 
 
 def _newton(F: PolySystem, x, group, iters: int = 8):
+    """At most ``iters`` Newton steps on F from x (N, n), stopping once every step is at the rounding
+    level (‖Δx‖ ≤ 1e-15 (1 + ‖x‖))."""
     for _ in range(iters):
         f, J = F.evaluate(x, group)
-        x = x - batched_solve(J, f)
+        dx = batched_solve(J, f)
+        x = x - dx
+        if np.all(np.linalg.norm(dx, axis=1) <= 1e-15 * (1.0 + np.linalg.norm(x, axis=1))):
+            break
     return x
 
 

@@ -106,10 +106,15 @@ class PolySystem:
             C = self.coefficients[0]
             F = mon @ C.T
             J = np.matmul(C, dmon) if jacobian else None
-        else:
-            C = self.coefficients[np.asarray(group)]
-            F = np.einsum("nmt,nt->nm", C, mon)
-            J = np.matmul(C, dmon) if jacobian else None
+        else:                                   # one product per coefficient set (no (N, m, T) gather)
+            group = np.asarray(group)
+            F = np.empty((len(x), self.n_eqs), complex)
+            J = np.empty((len(x), self.n_eqs, self.n_vars), complex) if jacobian else None
+            for b in np.unique(group):
+                at = group == b
+                F[at] = mon[at] @ self.coefficients[b].T
+                if jacobian:
+                    J[at] = np.matmul(self.coefficients[b], dmon[at])
         return F, J
 
     def group(self, b: int) -> "PolySystem":

@@ -37,7 +37,7 @@ import sympy
 
 from ..errors import ConvergenceError, InputError, ModelError
 from ..homotopy import PolySystem, monomial_form, solve_polynomials
-from ..homotopy.compiled import atom_form
+from ..homotopy.atoms import atom_form
 from ..homotopy.parameter import (ParameterFamily, build_start_set, cached_start_set, start_set_path, structure_key,
                                  track_parameters)
 from .errors import NoAssemblyError
