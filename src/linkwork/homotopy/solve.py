@@ -96,14 +96,19 @@ def square_up_coefficients(C, degrees, n: int, seed: int = 0) -> np.ndarray:
 
 
 def _newton(F: PolySystem, x, group, iters: int = 8):
-    """At most ``iters`` Newton steps on F from x (N, n), stopping once every step is at the rounding
-    level (‖Δx‖ ≤ 1e-15 (1 + ‖x‖))."""
+    """At most ``iters`` Newton steps on F from x (N, n); a point stops once its step is at the rounding
+    level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖): one more step would not change it)."""
+    x = np.array(x, dtype=complex)
+    g = None if group is None else np.asarray(group)
+    act = np.arange(len(x))
     for _ in range(iters):
-        f, J = F.evaluate(x, group)
-        dx = batched_solve(J, f)
-        x = x - dx
-        if np.all(np.linalg.norm(dx, axis=1) <= 1e-15 * (1.0 + np.linalg.norm(x, axis=1))):
+        if not len(act):
             break
+        f, J = F.evaluate(x[act], None if g is None else g[act])
+        dx = batched_solve(J, f)
+        x[act] = x[act] - dx
+        small = np.linalg.norm(dx, axis=1) <= 1e-14 * (1.0 + np.linalg.norm(x[act], axis=1))
+        act = act[~(small | ~np.isfinite(dx).all(1))]
     return x
 
 
@@ -137,9 +142,15 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     if evaluate is None:
         def evaluate(X, t, g):
             return homotopy_eval(Fsq, Fsq.degrees.astype(float), 1.0, patch, X, t, g)
-    for _ in range(8 if len(Xe) else 0):
-        H, HX, _ = evaluate(Xe, np.zeros(len(Xe)), g[ci])
-        Xe = Xe - batched_solve(HX, H)
+    act = np.arange(len(Xe))
+    for _ in range(8):                                  # Newton at t = 0, each point until its step is rounding
+        if not len(act):
+            break
+        H, HX, _ = evaluate(Xe[act], np.zeros(len(act)), g[ci[act]])
+        dX = batched_solve(HX, H)
+        Xe[act] = Xe[act] - dX
+        small = np.linalg.norm(dX, axis=1) <= 1e-14 * np.linalg.norm(Xe[act], axis=1)
+        act = act[~(small | ~np.isfinite(dX).all(1))]
     inf = np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1)
     kind[ci[inf]] = 1
     fi = ci[~inf]
