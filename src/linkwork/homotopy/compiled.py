@@ -194,10 +194,11 @@ def total_degree_homotopy(F, gamma: complex, patch) -> AtomHomotopy:
 def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_iters: int = 3,
                    max_correction: float = 0.1, first_step: float = 0.05, max_step: float = 0.5,
                    min_step: float = 1e-14, endgame_t: float = 1e-3, infinity_tol: float = 1e-6,
-                   max_steps: int = 20000, step_error: float = 1e-3):
-    """Track the paths of ``hom`` from projective start points X (N, n + 1) at t = 1 to t = 0, path i
-    in group ``group[i]``: (X, t, status, steps, rejected) as :func:`~linkwork.homotopy.tracker.track`
-    returns them (the same rules and defaults), computed by the compiled kernel in parallel over paths."""
+                   max_steps: int = 20000, step_error: float = 1e-3, t_start=1.0, t_end: float = 0.0):
+    """Track the paths of ``hom`` from projective start points X (N, n + 1) at t = ``t_start`` (scalar or
+    (N,)) to t = ``t_end``, path i in group ``group[i]``: (X, t, status, steps, rejected) as
+    :func:`~linkwork.homotopy.tracker.track` returns them (the same rules and defaults), computed by the
+    compiled kernel in parallel over paths."""
     X = np.array(X, dtype=complex, order="C")
     N = len(X)
     group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
@@ -206,10 +207,11 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
         raise InputError(f"track_compiled: start points (N, {hom.exponents.shape[1] + 1}) needed, got {X.shape}")
     if N and (group.min() < 0 or group.max() >= B):
         raise InputError(f"track_compiled: groups must lie in [0, {B}), got [{group.min()}, {group.max()}]")
-    fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol, step_error],
-                    float)
+    fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol, step_error,
+                     t_end], float)
     iopt = np.array([corrector_iters, max_steps], np.int64)
-    t, status, steps, rejected = np.ones(N), *(np.zeros(N, np.int64) for _ in range(3))
+    t = np.array(np.broadcast_to(np.asarray(t_start, float), (N,)))
+    status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
     if N:
         _kernels()[0](X, group, hom.arrays, fopt, iopt, t, status, steps, rejected)
     return X, t, status, steps, rejected
@@ -444,31 +446,31 @@ def _factor_py(e, rho):
     return min(max(f, 0.25), 2.0)
 
 
-def _track_path_py(X, g, hd, fopt, iopt):
-    """One path from t = 1 (X in place): (t, status, steps, rejected) — the rules of ``tracker.track``."""
+def _track_path_py(X, g, t, hd, fopt, iopt):
+    """One path from t to t_end (X in place): (t, status, steps, rejected) — the rules of ``tracker.track``."""
     tol, max_correction, first_step, max_step = fopt[0], fopt[1], fopt[2], fopt[3]
-    min_step, endgame_t, infinity_tol, rho = fopt[4], fopt[5], fopt[6], fopt[7]
+    min_step, endgame_t, infinity_tol, rho, t_end = fopt[4], fopt[5], fopt[6], fopt[7], fopt[8]
     iters, max_steps = iopt[0], iopt[1]
     n1 = len(X)
     ws = _workspace(hd, n1)
     H, HX, Ht = np.zeros(n1, np.complex128), np.zeros((n1, n1), np.complex128), np.zeros(n1, np.complex128)
     K, Xt, Xp, dX = (np.zeros((4, n1), np.complex128), np.zeros(n1, np.complex128), np.zeros(n1, np.complex128),
                      np.zeros(n1, np.complex128))
-    t, h = 1.0, first_step
+    h = first_step
     status, steps, rejected = TRACKING, 0, 0
-    for _ in range(max_steps):
-        dt = -min(h, t)
+    for _ in range(max_steps if t > t_end else 0):
+        dt = -min(h, t - t_end)
         _predict(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp)
         ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction)
         fac = _factor(e, rho)
         if ok:
             X[:] = Xp
             t = t + dt
-            if abs(t) < 1e-15:
-                t = 0.0
+            if abs(t - t_end) < 1e-15:
+                t = t_end
             steps += 1
             h = min(h * fac, max_step)
-            if t <= 0.0:
+            if t <= t_end:
                 status = REACHED
             if t < endgame_t:
                 nx = 0.0
@@ -483,14 +485,14 @@ def _track_path_py(X, g, hd, fopt, iopt):
         if status != TRACKING:
             break
     if status == TRACKING:
-        status = FAILED
+        status = REACHED if t <= t_end else FAILED
     return t, status, steps, rejected
 
 
 def _track_kernel_py(X, group, hd, fopt, iopt, t, status, steps, rejected):
     """Every path (rows of X, in place), in parallel."""
     for p in _prange(len(X)):
-        t[p], status[p], steps[p], rejected[p] = _track_path(X[p], group[p], hd, fopt, iopt)
+        t[p], status[p], steps[p], rejected[p] = _track_path(X[p], group[p], t[p], hd, fopt, iopt)
 
 
 def _eval_kernel_py(X, t, group, hd, H, HX, Ht):

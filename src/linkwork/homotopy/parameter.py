@@ -11,10 +11,13 @@ user's parameters p_u the homotopy (Morgan & Sommese, *Coefficient-parameter pol
 is tracked from the start set at t = 1 to t = 0 (s(1) = 1, s(0) = 0).  First with γ = 1, the straight
 segment [p_u, p_g]: the discriminant is a complex hypersurface (real codimension 2), so for almost every
 p_g the segment misses it for t ∈ (0, 1] and every isolated solution of F(x; p_u) is the end of a path
-(Morgan & Sommese's theorem; HomotopyContinuation.jl's default).  A retry (``seed`` ≠ 0,
-:func:`segment_gamma`) bends the segment into an arc, γ = e^{iθ} with |θ| ≤ π/4 (the gamma trick); a
-wide arc, γ near −1, swings p(s) far out (s → ∞ as γ → −1 at t = ½) — on the Stewart–Gough platform
-random γ on the whole circle took 1.0–2.8× the steps of γ = 1 (seeds 0–5, 40 instances).
+(Morgan & Sommese's theorem; HomotopyContinuation.jl's default).  Any other ``seed``
+(:func:`segment_gamma`: a retry, a monodromy edge) bends the segment into an arc, γ = e^{iθ} with θ
+uniform on the circle (the gamma trick): a different path between the same end points.  Arcs cost more —
+γ near −1 swings p(s) far out (s → ∞ as γ → −1 at t = ½): on the Stewart–Gough platform random γ took
+1.0–2.8× the steps of γ = 1 (seeds 0–5, 40 instances) — but monodromy needs their variety: with arcs
+only within ±45° its loops found 39 of the 40 Stewart postures before stopping (35 loops; 40 in 21
+loops with the whole circle).
 N paths instead of the total degree Π d_i (3-RPR: 6 instead of 256).  Tracking is projective (the
 degrees d of the generic system), with the predictor–corrector of :func:`~linkwork.homotopy.tracker.track`;
 H_t = F^h(X; ∂C/∂t), ∂C/∂t = (central difference of C along dp/dt) — only the predictor uses it.
@@ -52,6 +55,7 @@ import numpy as np
 from ..engines.generated_source import cache_dir
 from ..errors import ConvergenceError, InputError
 from .compiled import AtomHomotopy, track_compiled
+from .endgame import endgame_runner
 from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_paths
 from .system import PolySystem
 from .tracker import projective_starts, projective_terms, random_patch, track
@@ -144,15 +148,15 @@ def _evaluator(family, d, patch, Pu, pg, w, gamma, squared):
 
 
 def segment_gamma(seed: int) -> complex:
-    """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform in
-    [−π/4, π/4] (seeded): another path between the same end points, for a retry.
+    """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform on
+    [0, 2π) (seeded): another path between the same end points (a retry, a monodromy edge).
 
-    >>> segment_gamma(0), round(abs(segment_gamma(3)), 12), bool(abs(np.angle(segment_gamma(3))) <= np.pi / 4)
+    >>> segment_gamma(0), round(abs(segment_gamma(3)), 12), segment_gamma(3) == segment_gamma(3)
     (1.0, 1.0, True)
     """
     if seed == 0:
         return 1.0
-    return complex(np.exp(1j * (np.random.default_rng(seed + 104729).random() - 0.5) * np.pi / 2))
+    return complex(np.exp(2j * np.pi * np.random.default_rng(seed + 104729).random()))
 
 
 def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-8,
@@ -186,19 +190,27 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     X0 = np.tile(projective_starts(start.solutions, patch), (B, 1))
     if family.atoms is None:                                        # the NumPy reference loop
         ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)
-        X, _, status, _, _ = track(ev, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
-                                   max_steps=max_steps)
+
+        def run(X, g, **kw):
+            return track(ev, X, g, **kw)
     else:                                                           # compiled: C(t) from the atom form
         Eu, K, ang = family.atoms
         hom = AtomHomotopy(family.exponents, d, Eu, ang, squared(K)[None], np.zeros(B, np.int64), Pu, pg, w[..., 0],
                            gamma, patch)
-        X, _, status, _, _ = track_compiled(hom, X0, np.repeat(np.arange(B), S), tol=tol, infinity_tol=infinity_tol,
-                                            max_steps=max_steps)
         ev = hom.evaluate
+
+        def run(X, g, **kw):
+            return track_compiled(hom, X, g, **kw)
+
+    def trk(X, a, b, g, tol):
+        out = run(X, g, tol=tol, infinity_tol=infinity_tol, max_steps=max_steps, t_start=a, t_end=b)
+        return out[0], out[2]
+    group = np.repeat(np.arange(B), S)
+    X, status = trk(X0, 1.0, 0.0, group, tol)
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)
-    x, kind = end_points(Fsq, X, status, patch, opts, np.repeat(np.arange(B), S), ev)
+    x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group))
     Cn = normalise_rows(Cu)
     return [summarise_paths(Fsq.group(b), PolySystem(family.exponents, Cn[b]), X[b * S:(b + 1) * S],
                             status[b * S:(b + 1) * S], patch, opts, (x[b * S:(b + 1) * S], kind[b * S:(b + 1) * S]))

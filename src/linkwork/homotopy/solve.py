@@ -5,8 +5,8 @@
 root of F is a root of F̃, and an end point is kept only if it satisfies all of F), normalises each
 equation (largest coefficient 1: the answer does not depend on the units), tracks the D = Π d_i paths
 of the total-degree homotopy (:mod:`linkwork.homotopy.tracker`) for every coefficient set in one batch,
-and ends each path with Newton's method on F̃ at t = 0 (the simple endgame: no power series or Cauchy
-integrals, so a singular end point is found to about the square root of the working precision).
+and ends each path with Newton's method on F̃ at t = 0, or, for a path that ends singular, with the
+power-series endgame (:mod:`linkwork.homotopy.endgame`: a double root to ~1e-12 instead of Newton's √ε).
 
 Every path is accounted for in :class:`HomotopyResult.counts`: ``paths`` = ``finite_paths`` +
 ``extraneous`` (roots of the squared-up system that are not roots of F) + ``at_infinity`` + ``failed``.  Finite end points are merged into distinct solutions; two paths ending
@@ -31,7 +31,10 @@ import numpy as np
 from ..errors import InputError
 from .certify import alpha_test
 from .system import PolySystem
-from .tracker import ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, start_solutions, track_paths
+from .compiled import total_degree_homotopy, track_compiled
+from .endgame import ENDGAME_ACCEPT, endgame_runner
+from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts, start_solutions,
+                      track_paths)
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
            "summarise_paths", "end_points"]
@@ -125,14 +128,19 @@ def _cluster(x, tol):
     return labels
 
 
-def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=None):
+def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=None, endgame=None):
     """(x (N, n), kind (N,)) per path: kind 0 — a finite end point x (after Newton), 1 — at infinity,
     2 — not ended (x NaN).  The paths that reached t = 0 (or stopped in the endgame) get Newton on
     [F^h; a·X − 1] at t = 0; then X₀ ≈ 0 (relative to ‖X‖, below ``infinity_tol``) is a point at infinity,
     else x = X[1:]/X₀ is polished by Newton on F (and counted at infinity if it ran off).  ``group``
     (N,): each path's coefficient set of ``Fsq`` (all paths refined in one batch); ``evaluate(X, t, group)``
     → (H, H_X, H_t) the homotopy the paths were tracked on (its value at t = 0 is [F^h; a·X − 1] on the
-    tracking degrees; default: :func:`~linkwork.homotopy.tracker.homotopy_eval` of ``Fsq``)."""
+    tracking degrees; default: :func:`~linkwork.homotopy.tracker.homotopy_eval` of ``Fsq``).  A path that
+    ends singular — stopped in the endgame, or Newton at t = 0 still moving after 8 steps where H_X has
+    σ_min/σ_max < ``singular_tol`` — gets ``endgame(indices)`` → (x, converged) if given
+    (:func:`~linkwork.homotopy.endgame.endgame_runner`: the power-series endgame), whose estimate replaces
+    Newton's where successive estimates agreed within ENDGAME_ACCEPT or better than Newton's last step
+    (at a singular end Newton converges linearly: its last step is about its error)."""
     N, n = len(X), Fsq.n_vars
     g = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
     kind, x = np.full(N, 2), np.full((N, n), np.nan + 0j)
@@ -142,25 +150,46 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     if evaluate is None:
         def evaluate(X, t, g):
             return homotopy_eval(Fsq, Fsq.degrees.astype(float), 1.0, patch, X, t, g)
-    act = np.arange(len(Xe))
+    act, step = np.arange(len(Xe)), np.zeros(len(Xe))
     for _ in range(8):                                  # Newton at t = 0, each point until its step is rounding
         if not len(act):
             break
         H, HX, _ = evaluate(Xe[act], np.zeros(len(act)), g[ci[act]])
         dX = batched_solve(HX, H)
         Xe[act] = Xe[act] - dX
-        small = np.linalg.norm(dX, axis=1) <= 1e-14 * np.linalg.norm(Xe[act], axis=1)
-        act = act[~(small | ~np.isfinite(dX).all(1))]
-    inf = np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1)
+        step[act] = np.linalg.norm(dX, axis=1) / np.linalg.norm(Xe[act], axis=1)
+        act = act[~((step[act] <= 1e-14) | ~np.isfinite(dX).all(1))]
+    by_endgame = np.zeros(len(Xe), bool)
+    sing = _singular_ends(evaluate, Xe, ci, act, status, g, opts) if endgame is not None else np.zeros(0, np.int64)
+    if len(sing):
+        xs, agree = endgame(ci[sing])
+        ok = (agree <= ENDGAME_ACCEPT) | (agree < step[sing])
+        ok &= np.linalg.norm(xs, axis=1) <= 1.0 / opts["infinity_tol"]
+        kind[ci[sing[ok]]], x[ci[sing[ok]]] = 0, xs[ok]
+        by_endgame[sing[ok]] = True
+    inf = ~by_endgame & (np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1))
     kind[ci[inf]] = 1
-    fi = ci[~inf]
+    rest = ~inf & ~by_endgame
+    fi = ci[rest]
     with np.errstate(divide="ignore", invalid="ignore"):
-        xe = Xe[~inf, 1:] / Xe[~inf, :1]
+        xe = Xe[rest, 1:] / Xe[rest, :1]
     xe = _newton(Fsq, xe, g[fi]) if len(xe) else xe
     far = ~(np.linalg.norm(xe, axis=1) <= 1.0 / opts["infinity_tol"])       # Newton ran off: at infinity
     kind[fi[far]] = 1
     kind[fi[~far]], x[fi[~far]] = 0, xe[~far]
     return x, kind
+
+
+def _singular_ends(evaluate, Xe, ci, act, status, g, opts) -> np.ndarray:
+    """Rows of Xe (end points of paths ci) that end singular: stopped in the endgame, or still moving
+    after Newton (``act``) with σ_min/σ_max(H_X) < singular_tol."""
+    cand = np.union1d(act, np.flatnonzero(status[ci] == ENDGAME))
+    cand = cand[np.isfinite(Xe[cand]).all(1)]
+    if not len(cand):
+        return cand
+    _, HX, _ = evaluate(Xe[cand], np.zeros(len(cand)), g[ci[cand]])
+    sv = np.linalg.svd(HX, compute_uv=False)
+    return cand[(sv[:, -1] <= opts["singular_tol"] * sv[:, 0]) | (status[ci[cand]] == ENDGAME)]
 
 
 def _separated(x, beta) -> bool:
@@ -245,7 +274,15 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
                      infinity_tol=infinity_tol, max_steps=max_steps)
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
-    x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, np.repeat(np.arange(B), D))
+    group = np.repeat(np.arange(B), D)
+    hom = total_degree_homotopy(Fsq, g, tr.patch)
+
+    def track(X, a, b, gr, tol):
+        out = track_compiled(hom, X, gr, tol=tol, infinity_tol=infinity_tol, max_steps=max_steps, t_start=a, t_end=b)
+        return out[0], out[2]
+
+    endgame = endgame_runner(track, hom.evaluate, projective_starts(np.tile(starts, (B, 1)), tr.patch), group)
+    x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, group, hom.evaluate, endgame)
     out = [summarise_paths(Fsq.group(b), Fn.group(b), tr.X[b * D:(b + 1) * D], tr.status[b * D:(b + 1) * D],
                            tr.patch, opts, (x[b * D:(b + 1) * D], kind[b * D:(b + 1) * D]))
            for b in range(B)]

@@ -232,29 +232,31 @@ def random_patch(size: int, seed: int) -> np.ndarray:
 
 def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, max_correction: float = 0.1,
           first_step: float = 0.05, max_step: float = 0.5, min_step: float = 1e-14, endgame_t: float = 1e-3,
-          infinity_tol: float = 1e-6, max_steps: int = 20000, step_error: float = 1e-3):
+          infinity_tol: float = 1e-6, max_steps: int = 20000, step_error: float = 1e-3, t_start=1.0,
+          t_end: float = 0.0):
     """The predictor–corrector loop of :func:`track_paths` for any homotopy: ``evaluate(X, t, group)`` →
-    (H, H_X, H_t) at projective points X (N, n + 1), X₀ its first column; paths from t = 1 to 0.
-    Returns (X, t, status, steps, rejected), arrays over the paths."""
+    (H, H_X, H_t) at projective points X (N, n + 1), X₀ its first column; paths from t = ``t_start``
+    (scalar or (N,)) to ``t_end``.  Returns (X, t, status, steps, rejected), arrays over the paths."""
     X = np.array(X, dtype=complex)
     N = len(X)
     group = np.asarray(group, np.int64)
-    t, h = np.ones(N), np.full(N, first_step)
+    t, h = np.array(np.broadcast_to(np.asarray(t_start, float), (N,))), np.full(N, first_step)
     status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
+    status[t <= t_end] = REACHED
     for _ in range(max_steps):
         a = np.flatnonzero(status == TRACKING)
         if not len(a):
             break
-        dt = -np.minimum(h[a], t[a])
+        dt = -np.minimum(h[a], t[a] - t_end)
         Xp = _rk4(evaluate, X[a], t[a], dt, group[a])
         Xc, ok, e = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
         fac = step_factor(e, step_error)
         acc, rej = a[ok], a[~ok]
-        X[acc], t[acc] = Xc[ok], np.where(np.abs(t[acc] + dt[ok]) < 1e-15, 0.0, t[acc] + dt[ok])
+        X[acc], t[acc] = Xc[ok], np.where(np.abs(t[acc] + dt[ok] - t_end) < 1e-15, t_end, t[acc] + dt[ok])
         steps[acc] += 1
         h[acc] = np.minimum(h[acc] * fac[ok], max_step)
         h[rej], rejected[rej] = h[rej] * np.minimum(fac[~ok], 0.5), rejected[rej] + 1
-        status[acc[t[acc] <= 0.0]] = REACHED
+        status[acc[t[acc] <= t_end]] = REACHED
         far = acc[(t[acc] < endgame_t) & (np.abs(X[acc, 0]) < infinity_tol * np.linalg.norm(X[acc], axis=1))]
         status[far] = INFINITY
         small = rej[(h[rej] < min_step) & (status[rej] == TRACKING)]
