@@ -370,3 +370,142 @@ def test_cli_ik_all_by_homotopy_json_carries_the_report(capsys):
     assert rep["method"] == "homotopy" and rep["complete"] and rep["paths"] == 16 and rep["failed"] == 0
     assert isinstance(rep["start_set"], dict) and len(doc["solutions"]) + len(doc["outside_limits"]) == 8
     assert all(doc["certified"]) and max(doc["position_error"]) < 1e-10
+
+
+# --------------------------------------------------------------------------- the general 6R family
+def _dh_table_arm(seed: int):
+    """A general 6R arm from a random standard DH table (a, d in [−0.5, 0.5], α in [−π, π])."""
+    rng = np.random.default_rng(seed)
+    return lw.from_dh([dict(a=float(rng.uniform(-0.5, 0.5)), alpha=float(rng.uniform(-np.pi, np.pi)),
+                            d=float(rng.uniform(-0.5, 0.5))) for _ in range(6)])
+
+
+def test_any_6r_arm_is_a_dh_chain_between_a_base_and_a_tool():
+    from linkwork.loops.ik_6r import dh_of_arm
+    arms = [(random_arm(s), "l6") for s in range(4)] + [(random_arm(6, tool=True), "tcp"),
+                                                        (lw.mechanisms.puma560(), "link6"), (_dh_table_arm(1), "link6")]
+    for m, frame in arms:
+        arm = dh_of_arm(m, frame, 1.0)
+        chain = lw.from_dh([dict(a=arm.a[i], alpha=arm.alpha[i], d=arm.d[i], offset=arm.offset[i]) for i in range(6)],
+                           base=arm.T_W0, tool=arm.T_6F)
+        q = np.random.default_rng(5).uniform(-4, 4, (10, m.nq))
+        want, got = lw.kinematics(m, q)[frame], lw.kinematics(chain, q[:, list(arm.q_columns)])
+        assert np.abs(got.p_WB[:, -1] - want.p).max() < 1e-12 and np.abs(got.R_WB[:, -1] - want.R).max() < 1e-12
+        assert arm.a[5] == arm.alpha[5] == arm.d[5] == 0.0 and abs(arm.d[0]) < 1e-12     # the family's frames
+    puma = dh_of_arm(lw.mechanisms.puma560(), "link6", 1.0)                     # its table, up to signs
+    assert np.allclose(np.abs(puma.a), [0, 0.4318, 0.0203, 0, 0, 0]) and np.allclose(np.abs(puma.d),
+                                                                                     [0, 0, 0.15005, 0.4318, 0, 0])
+    assert np.allclose(np.abs(puma.alpha), [np.pi / 2, 0, np.pi / 2, np.pi / 2, np.pi / 2, 0])
+    with pytest.raises(InputError, match="six revolute"):
+        dh_of_arm(random_arm(6, "RRRRRP", tool=True), "tcp", 1.0)
+    with pytest.raises(InputError, match="one of"):
+        lw.inverse_kinematics(lw.mechanisms.puma560(), "link6", np.eye(4), all_solutions=True, method="general6r")
+
+
+@pytest.mark.slow
+def test_the_general_6r_family_is_derived_once_and_its_start_set_has_the_16_solutions():
+    from linkwork.loops.ik_6r import GENERIC_COUNT, general_6r_family, general_6r_start_set
+    fam = general_6r_family()
+    assert fam.family.n_params == 20 and len(fam.variables) == 12 and len(fam.degrees) == 18
+    assert sorted(set(fam.degrees.tolist())) == [2, 3]                  # the loop cut in the middle: not 6
+    rng = np.random.default_rng(4)                                      # (1) vanishes at cos/sin of a pose's θ
+    al, a, d = rng.uniform(-3, 3, 6), rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
+    al[5] = a[5] = d[5] = d[0] = 0.0                                    # frames 0 and 6 of dh_of_arm
+    theta = rng.uniform(-3, 3, 6)
+    m = lw.from_dh([dict(alpha=al[i], a=a[i], d=d[i]) for i in range(6)])
+    kin = lw.kinematics(m, theta)
+    P = np.concatenate([al[:5], a[:5], d[1:5], lw.so3.R_to_rpy(kin.R_WB[-1]), kin.p_WB[-1]])
+    x = np.ravel(np.stack([np.cos(theta), np.sin(theta)], -1))
+    F, J = fam.family.system(P[None]).evaluate(x[None])
+    assert np.abs(F).max() < 1e-14 and np.linalg.matrix_rank(J[0]) == 12
+    st = general_6r_start_set()
+    assert len(st.solutions) == GENERIC_COUNT == 16                       # Lee & Liang's count, by monodromy
+    Fg, Jg = fam.family.system(st.p_generic[None]).evaluate(st.solutions)
+    assert np.abs(Fg).max() < 1e-10 and np.all(np.linalg.svd(Jg, compute_uv=False)[:, -1] > 1e-8)
+    assert np.min(np.linalg.norm(st.solutions[:, None] - st.solutions[None], axis=-1)[~np.eye(16, dtype=bool)]) > 1e-3
+
+
+@pytest.mark.slow
+def test_a_general_6r_has_16_certified_solutions_on_20_random_arms_and_poses():
+    """The acceptance of issue 10 item 8: every arm (10 random DH tables, 10 arbitrary placements with a
+    tool frame), a pose from random joint angles: 16 distinct solutions, all certified, every one — the
+    complex ones through the complex forward kinematics — reproducing the pose to 1e-10 L."""
+    from linkwork.loops.ik import length_scale
+    from linkwork.loops.ik_6r import general_6r_ik
+    for k in range(20):
+        m, frame = (random_arm(100 + k, tool=True), "tcp") if k % 2 else (_dh_table_arm(200 + k), "link6")
+        q = np.random.default_rng(300 + k).uniform(-np.pi, np.pi, 6)
+        fm = lw.kinematics(m, q)[frame]
+        L = length_scale(m, frame)
+        [s] = general_6r_ik(m, frame, fm.R[None], fm.p[None], L)
+        rep = s.report
+        assert rep["complete"] and rep["paths"] == 16 and rep["finite"] == 16, (k, rep)
+        assert rep["failed"] == rep["at_infinity"] == rep["path_jumps"] == 0
+        assert np.all(s.certified) and rep["certified_all"] == 16 and rep["separated"]
+        d = np.abs(s.q[:, None] - s.q[None]).max(-1) + np.diag(np.full(16, np.inf))
+        assert d.min() > 1e-6                                                      # pairwise distinct
+        f = lw.kinematics(m, s.q)[frame]                                           # complex q: complex FK
+        assert np.abs(f.p - fm.p).max() < 1e-10 * L and np.abs(f.R - fm.R).max() < 1e-10, k
+        assert np.all(np.abs(s.q[s.real].imag) == 0) and np.any(_same_q(m, s.q[s.real].real, q, 1e-8))
+        assert s.real.sum() % 2 == 0                                 # complex solutions come in conjugate pairs
+        sol = lw.inverse_kinematics(m, frame, (fm.R, fm.p), all_solutions=True, method="general_6r")
+        assert len(sol) == s.real.sum() and sol.report["solutions"] == s.real.sum() and np.all(sol.certified)
+        for row in s.q[s.real].real:
+            assert np.sum(_same_q(m, sol.q, row, 1e-9)) == 1
+
+
+@pytest.mark.slow
+def test_general_6r_gives_the_pumas_8_closed_form_solutions_the_others_at_infinity_and_agrees_in_mm():
+    m, qs = _puma_targets(3, 51)
+    T = lw.kinematics(m, qs).T_WB[:, -1]
+    batch = lw.inverse_kinematics(m, "link6", T, all_solutions=True, method="general_6r")
+    for sol, Tk in zip(batch, T):
+        rep = sol.report
+        # the PUMA is the family at special constants: 8 finite, the other 8 paths diverge (a diverging path
+        # may fail before its endgame: then the report says so and is not complete, but the 8 are all there)
+        assert rep["paths"] == 16 and rep["finite"] == 8 and rep["at_infinity"] + rep["failed"] == 8
+        assert sol.complete == (rep["failed"] == 0 and rep["path_jumps"] == 0)
+        every = np.concatenate([sol.q, sol.outside_limits])
+        assert every.shape == (8, 6) and np.all(sol.certified) and rep["certified"] == 8
+        for row in puma560_ik(Tk[:3, :3], Tk[:3, 3]):                               # the closed form
+            assert np.sum(_same_q(m, every, row, 1e-8)) == 1
+    pm = dataclasses.replace(m, p_PJ=m.p_PJ * 1000, p_MB=m.p_MB * 1000)          # the PUMA in millimetres
+    in_mm = lw.inverse_kinematics(pm, "link6", (T[0, :3, :3], 1000 * T[0, :3, 3]), all_solutions=True,
+                                  method="general_6r")
+    every_mm = np.concatenate([in_mm.q, in_mm.outside_limits])
+    assert in_mm.scale == pytest.approx(1000 * batch[0].scale) and every_mm.shape == (8, 6)
+    for row in np.concatenate([batch[0].q, batch[0].outside_limits]):
+        assert np.sum(_same_q(m, every_mm, row, 1e-8)) == 1
+    with pytest.raises(InputError, match="targets"):
+        from linkwork.loops.ik_6r import general_6r_ik
+        general_6r_ik(m, "link6", np.eye(3), np.zeros(3), 1.0)
+    arm = random_arm(21, tool=True)
+    mm = dataclasses.replace(arm, p_PJ=arm.p_PJ * 1000, p_MB=arm.p_MB * 1000)
+    mm = dataclasses.replace(mm, frames={k: dataclasses.replace(f, p_BF=1000 * f.p_BF) for k, f in mm.frames.items()})
+    q = np.random.default_rng(22).uniform(-2, 2, 6)
+    fa, fb = lw.kinematics(arm, q)["tcp"], lw.kinematics(mm, q)["tcp"]
+    a = lw.inverse_kinematics(arm, "tcp", (fa.R, fa.p), all_solutions=True, method="general_6r")
+    b = lw.inverse_kinematics(mm, "tcp", (fb.R, fb.p), all_solutions=True, method="general_6r")
+    assert a.complete and b.complete and a.q.shape == b.q.shape and np.abs(a.q - b.q).max() < 1e-8
+    ms = lw.inverse_kinematics(arm, "tcp", (fa.R, fa.p), all_solutions=True, method="multistart")
+    for row in ms.q:                                                 # the multistart finds no other solution
+        assert np.sum(_same_q(arm, a.q, row, 1e-8)) == 1
+
+
+
+@pytest.mark.slow
+def test_cli_ik_all_by_the_general_6r_family(capsys):
+    import json
+
+    from linkwork.cli import main
+    m = lw.mechanisms.puma560()
+    T = lw.kinematics(m, np.array([0.2, 0.4, -0.9, 0.3, 0.7, 0.1]))["link6"]
+    rpy = lw.so3.R_to_rpy(T.R)
+    assert main(["ik", "puma560", "--xyz", *map(repr, T.p.tolist()), "--rpy", *map(repr, rpy.tolist()), "--all",
+                 "--method", "general_6r", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["report"]["method"] == "general_6r" and doc["report"]["paths"] == 16
+    every = np.array(doc["solutions"] + doc["outside_limits"])
+    assert every.shape == (8, 6) and all(doc["certified"])
+    for row in puma560_ik(T.R, T.p):
+        assert np.sum(_same_q(m, every, row, 1e-8)) == 1

@@ -47,8 +47,9 @@ def configure_ik(p: argparse.ArgumentParser) -> None:
     p.add_argument("--all", action="store_true",
                    help="list every solution of the pose (needs --rpy, takes no --guess): the loop closure solved "
                         "by homotopy (linkwork.loops.ik_closure); those outside the joint limits listed apart")
-    p.add_argument("--method", choices=("homotopy", "multistart"), default="homotopy",
-                   help="with --all: 'homotopy' (complete, the default) or 'multistart' (fast, never complete)")
+    p.add_argument("--method", choices=("homotopy", "general_6r", "multistart"), default="homotopy",
+                   help="with --all: 'homotopy' (complete, the default), 'general_6r' (a 6R arm: one start set "
+                        "for every arm, complete) or 'multistart' (fast, never complete)")
     p.add_argument("--json", action="store_true", help="print a JSON document instead of a table")
 
 

@@ -47,6 +47,7 @@ from ..framemotion import FrameMotion
 from ..kinematics import kinematics
 from ..model import Model
 from .errors import NoAssemblyError
+from .ik_6r import general_6r_ik
 from .mechanism import Mechanism
 from .solver import assembly_modes, levenberg_marquardt
 
@@ -58,8 +59,10 @@ TARGET_COORDS = ("target_px", "target_py", "target_pz", "target_rx", "target_ry"
 #: the bodies of the target chain (the last one is G) and the weld (cut) joint
 _TARGET_BODIES = ("target__px", "target__py", "target__pz", "target__rx", "target__ry", "target")
 WELD = "target_weld"
-#: how the closure's solutions are found: the homotopy (complete) or a multistart (fast, never complete)
-IK_METHODS = ("homotopy", "multistart")
+#: how the closure's solutions are found: the homotopy of the arm's own closure (complete), the general 6R
+#: family (:mod:`linkwork.loops.ik_6r`: one start set for every 6R arm and pose, complete) or a multistart
+#: (fast, never complete)
+IK_METHODS = ("homotopy", "general_6r", "multistart")
 
 
 def rotation_xyz(a, b, c) -> np.ndarray:
@@ -314,7 +317,14 @@ def _finish(model: Model, frame: str, mech, found, R_WG, p_WG, L: float, tol: fl
         lm = mech.compile()
         q_tree, _, _, _, _ = levenberg_marquardt(lm, q_tree, lm.passive, 1e-13, 8)
         named = lm.joint_values(q_tree)                        # a cut last joint: from its frames
-        q = _wrap_into_limits(model, np.stack([np.asarray(named[n], float) for n in model.q_names], -1))
+        q = np.stack([np.asarray(named[n], float) for n in model.q_names], -1)
+    return _finish_q(model, frame, q, cert, report, R_WG, p_WG, L, tol)
+
+
+def _finish_q(model: Model, frame: str, q, cert, report: dict, R_WG, p_WG, L: float, tol: float) -> IKSolutions:
+    """The IKSolutions of one target from real joint vectors q (k, nq) of the closure: wrapped, FK-checked,
+    deduplicated, sorted, split by the limits."""
+    q = _wrap_into_limits(model, np.asarray(q, float).reshape(-1, model.nq))
     dp, dth, _ = _pose_errors(model, frame, q, R_WG, p_WG)
     good = (dp <= tol * L) & (dth <= tol)
     q, cert = q[good], cert[good]
@@ -335,8 +345,11 @@ def all_ik_solutions(model: Model, frame: str, R_WG, p_WG, L: float, *, method: 
     """Every joint vector q with the frame ``frame`` at (R_WG (3, 3), p_WG (3,)): the real solutions of the
     closure of :func:`ik_mechanism` (``method="homotopy"``: the parameter homotopy of
     :func:`linkwork.loops.polynomial.homotopy_modes`, complete with probability one when the report says
-    so; ``"multistart"``: ``n_starts`` seeded Levenberg–Marquardt starts, fast, never complete), each
-    polished by Levenberg–Marquardt on the closure, kept if the forward kinematics reproduce the pose,
+    so; ``"general_6r"``, a 6R arm only: the parameter homotopy of the general 6R family from its one
+    start set, 16 paths a target, no derivation per arm — :func:`linkwork.loops.ik_6r.general_6r_ik`;
+    ``"multistart"``: ``n_starts`` seeded Levenberg–Marquardt starts, fast, never complete), each
+    polished by Levenberg–Marquardt on the closure (the general 6R family: by Newton on its own
+    system), kept if the forward kinematics reproduce the pose,
 
         |p_WF(q) − p_WG|∞ ≤ tol · L   and   ‖R_WF(q) − R_WG‖ ≤ tol,
 
@@ -350,6 +363,8 @@ def all_ik_solutions(model: Model, frame: str, R_WG, p_WG, L: float, *, method: 
     if method not in IK_METHODS:
         raise InputError(f"all inverse-kinematics solutions: method must be one of {IK_METHODS}, got {method!r}")
     R_WG, p_WG = np.asarray(R_WG, float), np.asarray(p_WG, float)
+    if method == "general_6r":
+        return _general_6r(model, frame, R_WG, p_WG, L, seed, tol)
     mech = ik_mechanism(model, frame, cut=closure_cut(model, frame))
     if p_WG.ndim == 1:
         found = _closure_solutions(mech, target_values(R_WG, p_WG), method, seed, n_starts)
@@ -364,3 +379,18 @@ def all_ik_solutions(model: Model, frame: str, R_WG, p_WG, L: float, *, method: 
     else:
         found = [_closure_solutions(mech, v, method, seed, n_starts) for v in values]
     return [_finish(model, frame, mech, f, R, p, L, tol) for f, R, p in zip(found, R_WG, p_WG)]
+
+
+def _general_6r(model: Model, frame: str, R_WG, p_WG, L: float, seed: int, tol: float):
+    """``method="general_6r"``: the real solutions of :func:`linkwork.loops.ik_6r.general_6r_ik`, finished
+    as the closure's (one IKSolutions, or a list for a batch)."""
+    _check_model(model, frame)
+    one = p_WG.ndim == 1
+    if not one and (p_WG.ndim != 2 or R_WG.shape != p_WG.shape[:1] + (3, 3)):
+        raise InputError(f"all_ik_solutions: one pose or a batch R (K, 3, 3), p (K, 3), got {R_WG.shape}, {p_WG.shape}")
+    R, p = R_WG.reshape(-1, 3, 3), p_WG.reshape(-1, 3)
+    out = []
+    for s, Rk, pk in zip(general_6r_ik(model, frame, R, p, L, seed=seed), R, p):
+        report = dict(s.report, real=int(s.real.sum()))
+        out.append(_finish_q(model, frame, s.q[s.real].real, s.certified[s.real], report, Rk, pk, L, tol))
+    return out[0] if one else out
