@@ -138,6 +138,8 @@ def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
     zp, zt, ez = zk[:, 0], zk[:, 1], np.asarray(ez).reshape(-1)
     zptr = np.concatenate([[0], np.cumsum(np.diff(mptr)[zt])])
     hp, jp = _row_programs(n, ei, ez, zp, zt, zptr, mptr, mv)
+    ut, ua = np.nonzero(Eu.reshape(Tu, -1))                                       # sparse atom monomials
+    up = [np.concatenate([[0], np.cumsum(np.bincount(ut, minlength=Tu))]), ua, Eu.reshape(Tu, -1)[ut, ua]]
     c = np.ascontiguousarray
     i64 = np.int64
     return (c(E, i64), c(ep, i64), c(ei, i64), c(et, i64), c(kptr, i64), c(np.concatenate(ku), i64),
@@ -145,7 +147,7 @@ def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
             c(a_of, i64), c(ang, i64), c(Pu, complex), c(Pg, complex), c(kidx, i64), c(1.0 / w, complex),
             c(np.array([gamma]), complex), c(patch, complex), c(mptr, i64), c(mv, i64), c(E[mt, mv], i64),
             c(C0, complex), c(vptr, i64), c(np.concatenate(ve), i64), c(ez, i64), c(zp, i64), c(zt, i64), c(zptr, i64),
-            *(c(a, i64) for a in hp + jp))
+            *(c(a, i64) for a in hp + jp + up))
 
 
 def _row_programs(n, ei, ez, zp, zt, zptr, mptr, mv):
@@ -255,7 +257,7 @@ def _coefficients_py(t, g, hd, want_t, ws):
     at the step's end: C(t) 3 times a step instead of 7; ws[11] holds that last (t, g, with dC/dt, the
     group of the constant part ws[12] and of K / w, ws[13]))."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex) = hd
     c, ct, A, dA, apw, um, dum, memo = ws[0], ws[1], ws[2], ws[3], ws[4], ws[9], ws[10], ws[11]
     cbase, kvw = ws[12], ws[13]
     k = kidx[g]
@@ -286,20 +288,19 @@ def _coefficients_py(t, g, hd, want_t, ws):
         apw[a, 0] = 1.0
         for e in range(1, apw.shape[1]):
             apw[a, e] = apw[a, e - 1] * A[a]
-    for u in range(Eu.shape[0]):                        # atom monomials and their t-derivatives
+    for u in range(Eu.shape[0]):                        # atom monomials and their t-derivatives (sparse)
         mon = 1.0 + 0.0j
-        for a in range(na):
-            mon *= apw[a, Eu[u, a]]
+        for q in range(uptr[u], uptr[u + 1]):
+            mon *= apw[uat[q], uex[q]]
         um[u] = mon
         if want_t:
             dmon = 0.0j
-            for a in range(na):
-                if Eu[u, a] > 0:
-                    r = Eu[u, a] * apw[a, Eu[u, a] - 1] * dA[a]
-                    for b in range(na):
-                        if b != a:
-                            r *= apw[b, Eu[u, b]]
-                    dmon += r
+            for q in range(uptr[u], uptr[u + 1]):
+                r = uex[q] * apw[uat[q], uex[q] - 1] * dA[uat[q]]
+                for q2 in range(uptr[u], uptr[u + 1]):
+                    if q2 != q:
+                        r *= apw[uat[q2], uex[q2]]
+                dmon += r
             dum[u] = dmon
     for e in range(len(ei)):
         c[e] = cbase[e]
@@ -315,7 +316,7 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
     """(H, H_X, H_t) of the homotopy at one projective point X, time t, group g (into H, HX, Ht); the
     monomials x^E[t] sparse (only their variables: mptr, mvar, mexp)."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex) = hd
     _coefficients(t, g, hd, want_t, ws)
     c, ct, pw, p0, mx, gx = ws[0], ws[1], ws[5], ws[6], ws[7], ws[8]
     T, n = E.shape
@@ -376,7 +377,7 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
 def _workspace_py(hd, n1):
     """The per-path scratch arrays of _coefficients / _evaluate."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex) = hd
     ne, Tu, na = len(ei), Eu.shape[0], Eu.shape[1]
     me = max(1, np.max(E)) if E.size else 1
     mu = max(1, np.max(Eu)) if Eu.size else 1

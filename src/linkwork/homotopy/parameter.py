@@ -64,8 +64,9 @@ __all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters",
            "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION",
            "segment_gamma"]
 
-#: bump when the start-set file's layout or its construction changes (old files then do not match)
-START_SET_VERSION = 1
+#: bump when the start-set file's layout or its construction changes (old files then do not match); 2: the
+#: tracker's step rules changed (sets built by older trackers could be incomplete: a 6R set held 10 of 32)
+START_SET_VERSION = 2
 
 
 @dataclass(frozen=True)

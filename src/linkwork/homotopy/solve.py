@@ -33,11 +33,11 @@ from .certify import alpha_test
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .endgame import ENDGAME_ACCEPT, endgame_runner
-from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts, start_solutions,
-                      track_paths)
+from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_eval, projective_starts,
+                      start_solutions, track_paths)
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
-           "summarise_paths", "end_points"]
+           "summarise_paths", "end_points", "projective_singular"]
 
 
 @dataclass(frozen=True)
@@ -45,10 +45,9 @@ class HomotopyResult:
     """The distinct finite solutions of one coefficient set, and how every path ended.
 
     ``solutions`` (k, n) complex; ``real`` (k,) whether |Im x| ≤ ``real_tol`` (1 + ‖x‖) (those rows are
-    then real, polished by real Newton); ``singular`` (k,) whether DF is numerically singular there
-    (σ_min/σ_max < ``singular_tol``: affine, so a very large complex solution, ‖x‖ ~ 10², can be called
-    singular — Shub & Smale's μ, :func:`~linkwork.homotopy.certify.condition_number`, is the scale-free
-    measure, but its bound is too pessimistic to decide this); ``multiplicity`` (k,) how many paths ended there; ``residuals``
+    then real, polished by real Newton); ``singular`` (k,) whether the solution is numerically singular
+    (:func:`projective_singular`: σ_min/σ_max < ``singular_tol`` of the projective Newton matrix, so a
+    large regular solution is not singular); ``multiplicity`` (k,) how many paths ended there; ``residuals``
     (k,) ‖F(x)‖∞ of the normalised system; ``certified`` (k,) Smale's α-test passed (real nonsingular
     solutions of a real system tested at the real point, so the zero it certifies is real; the other
     nonsingular ones at their complex point; singular ones never) and ``alpha`` (k,) its α; ``counts`` a dict:
@@ -192,6 +191,30 @@ def _singular_ends(evaluate, Xe, ci, act, status, g, opts) -> np.ndarray:
     return cand[(sv[:, -1] <= opts["singular_tol"] * sv[:, 0]) | (status[ci[cand]] == ENDGAME)]
 
 
+def projective_singular(F: PolySystem, x, tol: float) -> np.ndarray:
+    """(k,) whether each solution x (k, n) of F is singular: σ_min/σ_max < ``tol`` of the projective
+    Newton matrix [∂F^h/∂X (X); X̄ᵀ] at the unit representative X = (1, x)/‖(1, x)‖ (Shub & Smale's
+    projective Newton method) — intrinsic to the solution: a large regular solution, whose affine DF has
+    σ_min/σ_max ~ ‖x‖^(1−d), is not called singular; a double root is, in either chart.
+
+    >>> E = np.array([[2], [1], [0]])
+    >>> F = PolySystem(E, np.array([[1.0, -2.0, 1.0]]))                       # (x − 1)²
+    >>> G = PolySystem(E, np.array([[1e-4, -1.0, 1.0]]))                      # roots ≈ 1 and ≈ 9999
+    >>> projective_singular(F, np.array([[1.0]]), 1e-6).tolist()
+    [True]
+    >>> projective_singular(G, np.array([[9998.9999]]), 1e-6).tolist()
+    [False]
+    """
+    x = np.asarray(x, dtype=complex)
+    if not len(x):
+        return np.zeros(0, bool)
+    X = np.concatenate([np.ones((len(x), 1)), x], 1)
+    X /= np.linalg.norm(X, axis=1, keepdims=True)
+    _, J = projective_eval(F, X, None)
+    sv = np.linalg.svd(np.concatenate([J, X.conj()[:, None, :]], 1), compute_uv=False)
+    return sv[:, -1] <= tol * np.maximum(sv[:, 0], 1e-300)
+
+
 def _separated(x, beta) -> bool:
     """Whether the α-test balls (radius 2β about each x, where its zero lies) are pairwise disjoint: then
     the certified zeros are distinct.  Uncertified points (β = ∞) are never separated."""
@@ -219,9 +242,7 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
     k = int(labels.max()) + 1 if len(xf) else 0
     sols = np.array([xf[labels == j][0] for j in range(k)]).reshape(k, Fsq.n_vars)
     mult = np.bincount(labels, minlength=k) if k else np.zeros(0, np.int64)
-    _, J = Fsq.evaluate(sols, None) if k else (None, np.zeros((0, Fsq.n_vars, Fsq.n_vars)))
-    sv = np.linalg.svd(J, compute_uv=False) if k else np.zeros((0, Fsq.n_vars))
-    singular = sv[:, -1] <= opts["singular_tol"] * np.maximum(sv[:, 0], 1e-300) if k else np.zeros(0, bool)
+    singular = projective_singular(Fsq, sols, opts["singular_tol"])
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
     real_coeffs = not np.any(Fsq.coefficients.imag)
     polish = real & ~singular & real_coeffs              # real Newton only makes sense for a real system
