@@ -90,8 +90,9 @@ def condition_number(F: PolySystem, x, J=None) -> np.ndarray:
         return np.zeros(0)
     sv = np.linalg.svd(J, compute_uv=False)
     ok = np.isfinite(sv).all(1) & (sv[:, -1] > 1e-15 * np.maximum(sv[:, 0], 1e-300))
-    op = np.linalg.norm(np.linalg.pinv(np.where(ok[:, None, None], J, np.eye(J.shape[1]))) * scaling[:, None, :],
-                        ord=2, axis=(1, 2))
+    eye = np.eye(J.shape[1])
+    M = np.linalg.solve(np.where(ok[:, None, None], J, eye), eye[None] * scaling[:, None, :])   # DF⁻¹ diag(scaling)
+    op = np.linalg.norm(M, ord=2, axis=(1, 2))
     return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * op), np.inf)
 
 
