@@ -42,20 +42,31 @@ import numpy as np
 from .system import PolySystem
 from .tracker import batched_solve
 
-__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "condition_number"]
+__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees"]
 
 #: Smale's constant: α < ALPHA_0 makes x an approximate zero
 ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0
 
 
-def bombieri_weyl_rows(F: PolySystem) -> np.ndarray:
-    """‖F_i‖ (m,): the Bombieri–Weyl norm of each equation of group 0 (see :func:`bombieri_weyl_norm`)."""
-    E, C, d = F.exponents, F.coefficients[0], F.degrees.astype(np.int64)
+def group_degrees(F: PolySystem) -> np.ndarray:
+    """(B, m): the total degree of each equation in each coefficient group (its own nonzero terms)."""
+    tdeg = F.exponents.sum(1)
+    return np.where(F.coefficients != 0, tdeg[None, None, :], 0).max(-1).astype(np.int64)
+
+
+def bombieri_weyl_table(F: PolySystem) -> np.ndarray:
+    """‖F_i‖ (B, m): the Bombieri–Weyl norm of each equation of each group, on that group's own degrees."""
+    E, C, d = F.exponents, F.coefficients, group_degrees(F)
     table = np.array([float(factorial(k)) for k in range(max(int(d.max(initial=0)), int(E.max(initial=0))) + 1)])
     size = E.sum(1)                                                      # |α| per term
-    rest = d[:, None] - size[None, :]                                    # d_i − |α| (m, T); < 0: not in F_i
-    w = table[E].prod(1)[None, :] * np.where(rest >= 0, table[np.maximum(rest, 0)], 0.0) / table[d][:, None]
-    return np.sqrt(np.sum(np.abs(C) ** 2 * w, axis=1))
+    rest = d[..., None] - size                                           # d_i − |α| (B, m, T); < 0: not in F_i
+    w = table[E].prod(1) * np.where(rest >= 0, table[np.maximum(rest, 0)], 0.0) / table[d][..., None]
+    return np.sqrt(np.sum(np.abs(C) ** 2 * w, axis=-1))
+
+
+def bombieri_weyl_rows(F: PolySystem) -> np.ndarray:
+    """‖F_i‖ (m,): the Bombieri–Weyl norm of each equation of group 0 (see :func:`bombieri_weyl_norm`)."""
+    return bombieri_weyl_table(PolySystem(F.exponents, F.coefficients[0]))[0]
 
 
 def bombieri_weyl_norm(F: PolySystem) -> float:
@@ -68,24 +79,26 @@ def bombieri_weyl_norm(F: PolySystem) -> float:
     return sqrt(float(np.sum(bombieri_weyl_rows(F) ** 2)))
 
 
-def condition_number(F: PolySystem, x, J=None) -> np.ndarray:
+def condition_number(F: PolySystem, x, J=None, group=None) -> np.ndarray:
     """μ(F̂, x) = max(1, ‖F̂‖ ‖DF̂(x)⁻¹ diag(√d_i ‖x‖₁^{d_i−1})‖) (k,) at points x (k, n): Shub & Smale's
     normalised condition number of F̂, the system with each equation divided by its Bombieri–Weyl norm
     (F̂_i = F_i / ‖F_i‖, so ‖F̂‖ = √n; the same zeros and the same Newton iterates as F), ∞ where DF is
     singular.  It does not change when an equation or the unknowns' units are scaled, and 1/μ measures
     the distance to the nearest system with a singular zero (the condition number theorem), so it is the
     scale-free test of "singular": a large solution (‖x‖ ≫ 1) is not called singular merely because DF's
-    entries grow like ‖x‖^(d−1).  ``J`` (k, n, n): DF at x, if the caller has it.
+    entries grow like ‖x‖^(d−1).  ``J`` (k, n, n): DF at x, if the caller has it; ``group`` (k,): each
+    point's coefficient set (default 0), with that set's own degrees and norms.
 
     >>> F = PolySystem(np.array([[2], [0]]), np.array([[1.0, -4.0]]))        # x² − 4
     >>> bool(condition_number(F, np.array([[2.0]]))[0] < 10), bool(condition_number(F, np.array([[0.0]]))[0] > 1e12)
     (True, True)
     """
     x = np.atleast_2d(np.asarray(x, dtype=complex))
-    J = F.evaluate(x, None)[1] if J is None else J
-    d = F.degrees.astype(float)
+    g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
+    J = F.evaluate(x, g)[1] if J is None else J
+    d = group_degrees(F).astype(float)[g]                                 # (k, n)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    scaling = np.sqrt(d)[None, :] * n1[:, None] ** (d[None, :] - 1.0) * bombieri_weyl_rows(F)[None, :]   # (k, n)
+    scaling = np.sqrt(d) * n1[:, None] ** (d - 1.0) * bombieri_weyl_table(F)[g]   # (k, n)
     if not len(x):
         return np.zeros(0)
     sv = np.linalg.svd(J, compute_uv=False)
@@ -96,16 +109,17 @@ def condition_number(F: PolySystem, x, J=None) -> np.ndarray:
     return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * op), np.inf)
 
 
-def alpha_test(F: PolySystem, x) -> dict:
-    """Smale's α-test at points x (k, n) of the square system ``F`` (group 0): a dict of arrays
-    ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu`` (:func:`condition_number`), ``certified``
-    (α < ALPHA_0) and ``radius`` (2β: the zero lies within it)."""
+def alpha_test(F: PolySystem, x, group=None) -> dict:
+    """Smale's α-test at points x (k, n) of the square system ``F`` (point i of coefficient set
+    ``group[i]``, default 0): a dict of arrays ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu``
+    (:func:`condition_number`), ``certified`` (α < ALPHA_0) and ``radius`` (2β: the zero lies within it)."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
-    f, J = F.evaluate(x, None)
-    D = float(F.degrees.max())
+    g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
+    f, J = F.evaluate(x, g)
+    D = group_degrees(F).max(1).astype(float)[g]
     beta = np.linalg.norm(batched_solve(J, f), axis=1)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    mu = condition_number(F, x, J)
+    mu = condition_number(F, x, J, g)
     gamma = mu * D ** 1.5 / (2.0 * n1)
     alpha = beta * gamma
     ok = np.isfinite(alpha) & (alpha < ALPHA_0)

@@ -56,7 +56,7 @@ from ..engines.generated_source import cache_dir
 from ..errors import ConvergenceError, InputError
 from .compiled import AtomHomotopy, track_compiled
 from .endgame import endgame_runner
-from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_paths
+from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_batch
 from .system import PolySystem
 from .tracker import projective_starts, projective_terms, random_patch, track
 
@@ -212,10 +212,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)
     x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group))
-    Cn = normalise_rows(Cu)
-    return [summarise_paths(Fsq.group(b), PolySystem(family.exponents, Cn[b]), X[b * S:(b + 1) * S],
-                            status[b * S:(b + 1) * S], patch, opts, (x[b * S:(b + 1) * S], kind[b * S:(b + 1) * S]))
-            for b in range(B)]
+    return summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
 
 
 def structure_key(*parts) -> str:

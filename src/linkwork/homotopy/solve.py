@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from .certify import alpha_test
+from .certify import alpha_test, group_degrees
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .endgame import ENDGAME_ACCEPT, endgame_runner
@@ -37,7 +37,7 @@ from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, 
                       start_solutions, track_paths)
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
-           "summarise_paths", "end_points", "projective_singular"]
+           "summarise_paths", "summarise_batch", "end_points", "projective_singular"]
 
 
 @dataclass(frozen=True)
@@ -191,11 +191,12 @@ def _singular_ends(evaluate, Xe, ci, act, status, g, opts) -> np.ndarray:
     return cand[(sv[:, -1] <= opts["singular_tol"] * sv[:, 0]) | (status[ci[cand]] == ENDGAME)]
 
 
-def projective_singular(F: PolySystem, x, tol: float) -> np.ndarray:
+def projective_singular(F: PolySystem, x, tol: float, group=None) -> np.ndarray:
     """(k,) whether each solution x (k, n) of F is singular: σ_min/σ_max < ``tol`` of the projective
     Newton matrix [∂F^h/∂X (X); X̄ᵀ] at the unit representative X = (1, x)/‖(1, x)‖ (Shub & Smale's
     projective Newton method) — intrinsic to the solution: a large regular solution, whose affine DF has
-    σ_min/σ_max ~ ‖x‖^(1−d), is not called singular; a double root is, in either chart.
+    σ_min/σ_max ~ ‖x‖^(1−d), is not called singular; a double root is, in either chart.  ``group`` (k,):
+    each solution's coefficient set (default 0).
 
     >>> E = np.array([[2], [1], [0]])
     >>> F = PolySystem(E, np.array([[1.0, -2.0, 1.0]]))                       # (x − 1)²
@@ -210,7 +211,7 @@ def projective_singular(F: PolySystem, x, tol: float) -> np.ndarray:
         return np.zeros(0, bool)
     X = np.concatenate([np.ones((len(x), 1)), x], 1)
     X /= np.linalg.norm(X, axis=1, keepdims=True)
-    _, J = projective_eval(F, X, None)
+    _, J = projective_eval(F, X, group)
     sv = np.linalg.svd(np.concatenate([J, X.conj()[:, None, :]], 1), compute_uv=False)
     return sv[:, -1] <= tol * np.maximum(sv[:, 0], 1e-300)
 
@@ -229,44 +230,81 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
     projective end points X on the patch a · X = 1 and statuses; ``opts`` the tolerances of
     :func:`solve_polynomials` (residual_tol, real_tol, singular_tol, merge_tol, infinity_tol); ``ends``
     the (x, kind) of :func:`end_points` if already computed."""
-    N = len(X)
-    x, kind = end_points(Fsq, X, status, patch, opts) if ends is None else ends
-    xe, at_inf = x[kind == 0], int(np.sum(kind == 1))
-    res = np.abs(Fsq.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else np.zeros(0)
-    bound = opts["residual_tol"] * (1 + np.linalg.norm(xe, axis=1)) ** Fsq.degrees.max()
-    full = np.abs(Ffull.evaluate(xe, None, jacobian=False)[0]).max(1) if len(xe) else res
+    ends = end_points(Fsq, X, status, patch, opts) if ends is None else ends
+    return summarise_batch(Fsq, Ffull, ends, opts, len(X), 1)[0]
+
+
+def _merge_sets(xf, gf, B: int, merge_tol: float):
+    """(solutions (M, n), their sets (M,), multiplicities (M,)): each set's end points xf (rows of set gf)
+    merged by :func:`_cluster`."""
+    sols, sg, mult = [xf[:0]], [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+    for b in range(B):
+        xb = xf[gf == b]
+        if not len(xb):
+            continue
+        labels = _cluster(xb, merge_tol)
+        k = int(labels.max()) + 1
+        sols.append(np.array([xb[labels == j][0] for j in range(k)]).reshape(k, xf.shape[1]))
+        sg.append(np.full(k, b, np.int64))
+        mult.append(np.bincount(labels, minlength=k))
+    return np.concatenate(sols), np.concatenate(sg), np.concatenate(mult)
+
+
+def _certify(Fsq: PolySystem, sols, sg, real, singular):
+    """(sols polished, alpha, beta, certified) — real nonsingular solutions of real sets polished by real
+    Newton and tested at the real point, the other nonsingular ones where they are (batched over sets)."""
+    k = len(sols)
+    real_coeffs = ~np.any(Fsq.coefficients.imag != 0, axis=(1, 2))[sg]     # real Newton: a real system only
+    polish = real & ~singular & real_coeffs
+    alpha, beta, cert = np.full(k, np.inf), np.full(k, np.inf), np.zeros(k, bool)
+    if polish.any():
+        sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), sg[polish], 3).real
+        a = alpha_test(Fsq, sols[polish].real, sg[polish])
+        alpha[polish], beta[polish], cert[polish] = a["alpha"], a["beta"], a["certified"]
+    other = ~singular & ~polish
+    if other.any():
+        sols[other] = _newton(Fsq, sols[other], sg[other], 2)
+        a = alpha_test(Fsq, sols[other], sg[other])
+        alpha[other], beta[other], cert[other] = a["alpha"], a["beta"], a["certified"]
+    return sols, alpha, beta, cert
+
+
+def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: int) -> list:
+    """:func:`summarise_paths` for B coefficient sets at once — path i belongs to set i // S, ``ends`` the
+    (x, kind) of :func:`end_points` for all B·S paths: the residuals, the singularity test, the polishing
+    and the α-test are evaluated over all sets in one batch; only the merging of end points into distinct
+    solutions is per set.  A list of B :class:`HomotopyResult`."""
+    x, kind = ends
+    gp = np.arange(len(x)) // max(S, 1)
+    D = group_degrees(Fsq).max(1)
+    fe = np.flatnonzero(kind == 0)
+    xe, ge = x[fe], gp[fe]
+    res = np.abs(Fsq.evaluate(xe, ge, jacobian=False)[0]).max(1, initial=0) if len(fe) else np.zeros(0)
+    full = np.abs(Ffull.evaluate(xe, ge, jacobian=False)[0]).max(1, initial=0) if len(fe) else res
+    bound = opts["residual_tol"] * (1 + np.linalg.norm(xe, axis=1)) ** D[ge]
     ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
     fin = ended & (full <= bound)                               # ... and of F itself
-    xf = xe[fin]
-    labels = _cluster(xf, opts["merge_tol"]) if len(xf) else np.zeros(0, np.int64)
-    k = int(labels.max()) + 1 if len(xf) else 0
-    sols = np.array([xf[labels == j][0] for j in range(k)]).reshape(k, Fsq.n_vars)
-    mult = np.bincount(labels, minlength=k) if k else np.zeros(0, np.int64)
-    singular = projective_singular(Fsq, sols, opts["singular_tol"])
+    sols, sg, mult = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
+    singular = projective_singular(Fsq, sols, opts["singular_tol"], sg)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
-    real_coeffs = not np.any(Fsq.coefficients.imag)
-    polish = real & ~singular & real_coeffs              # real Newton only makes sense for a real system
-    if polish.any():
-        sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), None, 3).real
-    alpha, beta = np.full(k, np.inf), np.full(k, np.inf)
-    cert = np.zeros(k, bool)
-    if polish.any():
-        a = alpha_test(Fsq, sols[polish].real)
-        alpha[polish], beta[polish], cert[polish] = a["alpha"], a["beta"], a["certified"]
-    other = ~singular & ~polish                           # complex (or of a complex system): tested where they are
-    if other.any():
-        sols[other] = _newton(Fsq, sols[other], None, 2)
-        a = alpha_test(Fsq, sols[other])
-        alpha[other], beta[other], cert[other] = a["alpha"], a["beta"], a["certified"]
-    apart = _separated(sols, np.where(cert, beta, np.inf)) if k else True
-    resid = np.abs(Ffull.evaluate(sols, None, jacobian=False)[0]).max(1) if k else np.zeros(0)
-    jumps = int(np.sum(mult[~singular] - 1)) if k else 0
-    failed = N - int(ended.sum()) - at_inf
-    counts = dict(paths=N, finite_paths=int(fin.sum()), at_infinity=at_inf, failed=failed,
-                  extraneous=int(ended.sum() - fin.sum()), finite=k,
-                  real=int(real.sum()), singular=int(singular.sum()), path_jumps=jumps,
-                  certified=int(cert[real].sum()), certified_all=int(cert.sum()), separated=bool(apart))
-    return HomotopyResult(sols, real, singular, mult, resid, cert, alpha, counts, failed == 0 and jumps == 0)
+    sols, alpha, beta, cert = _certify(Fsq, sols, sg, real, singular)
+    resid = np.abs(Ffull.evaluate(sols, sg, jacobian=False)[0]).max(1, initial=0) if len(sols) else np.zeros(0)
+    out = []
+    for b in range(B):
+        m, p = sg == b, gp == b
+        e_b, f_b = ended[ge == b], fin[ge == b]
+        at_inf = int(np.sum(kind[p] == 1))
+        k = int(m.sum())
+        apart = _separated(sols[m], np.where(cert[m], beta[m], np.inf)) if k else True
+        jumps = int(np.sum(mult[m][~singular[m]] - 1)) if k else 0
+        failed = int(p.sum()) - int(e_b.sum()) - at_inf
+        counts = dict(paths=int(p.sum()), finite_paths=int(f_b.sum()), at_infinity=at_inf, failed=failed,
+                      extraneous=int(e_b.sum() - f_b.sum()), finite=k, real=int(real[m].sum()),
+                      singular=int(singular[m].sum()), path_jumps=jumps, certified=int(cert[m & real].sum()),
+                      certified_all=int(cert[m].sum()), separated=bool(apart))
+        out.append(HomotopyResult(sols[m], real[m], singular[m], mult[m], resid[m], cert[m], alpha[m], counts,
+                                  failed == 0 and jumps == 0))
+    return out
 
 
 def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = None, tol: float = 1e-8,
@@ -304,7 +342,5 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
 
     endgame = endgame_runner(track, hom.evaluate, projective_starts(np.tile(starts, (B, 1)), tr.patch), group)
     x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, group, hom.evaluate, endgame)
-    out = [summarise_paths(Fsq.group(b), Fn.group(b), tr.X[b * D:(b + 1) * D], tr.status[b * D:(b + 1) * D],
-                           tr.patch, opts, (x[b * D:(b + 1) * D], kind[b * D:(b + 1) * D]))
-           for b in range(B)]
+    out = summarise_batch(Fsq, Fn, (x, kind), opts, D, B)
     return out[0] if B == 1 else out
