@@ -105,6 +105,23 @@ def test_groups_are_solved_in_one_batch_like_one_by_one():
             assert np.min(np.linalg.norm(rb.solutions - z, axis=1)) < 1e-9
 
 
+def test_a_batch_certifies_each_set_on_its_own_degrees_like_one_by_one():
+    # a x² + x − 2 = 0, y − 1 = 0 with a = 1, 0, 3: the middle set has degree 1 (one root, one path at
+    # infinity); the batch's α-tests (Bombieri–Weyl norms on each set's own degrees) equal the sets' alone
+    E = np.array([[2, 0], [1, 0], [0, 1], [0, 0]])
+    C = np.array([[[a, 1.0, 0.0, -2.0], [0.0, 0.0, 1.0, -1.0]] for a in (1.0, 0.0, 3.0)])
+    batch = solve_polynomials(PolySystem(E, C), seed=2)
+    for Cb, rb in zip(C, batch):
+        r1 = solve_polynomials(PolySystem(E, Cb), seed=2)
+        same = {k: v for k, v in rb.counts.items() if k not in ("paths", "at_infinity")}
+        assert same == {k: v for k, v in r1.counts.items() if k not in ("paths", "at_infinity")}
+        assert rb.certified.all() and rb.counts["paths"] == 2           # alone, the degree-1 set has 1 path
+        order_b, order_1 = np.argsort(rb.solutions[:, 0].real), np.argsort(r1.solutions[:, 0].real)
+        assert np.allclose(rb.solutions[order_b], r1.solutions[order_1], atol=1e-12)
+        assert np.allclose(np.log(rb.alpha[order_b]), np.log(r1.alpha[order_1]), atol=1e-6)
+    assert [r.counts["finite"] for r in batch] == [2, 1, 2] and batch[1].counts["at_infinity"] == 1
+
+
 def test_overdetermined_system_is_squared_up():
     # circle, line x = y, and x² − 1/2 = 0: the two points ±(1/√2)(1, 1)
     E = np.array([[2, 0], [0, 2], [1, 0], [0, 1], [0, 0]])
