@@ -17,7 +17,8 @@ Hermite interpolant in s through the last two samples, dx/ds = c s^(c−1) dx/dt
     x*(0) = H₀₀(u) x_k + H₁₀(u) h v_k + H₀₁(u) x_{k+1} + H₁₁(u) h v_{k+1},
     h = s_{k+1} − s_k, u = −s_k / h                                                              (2)
 
-(H the cubic Hermite basis).  A path is done when two successive estimates agree to ``tol``
+(H the cubic Hermite basis), applied to the projective point X on the tracking patch, so that a path
+to infinity (X₀ → 0) is extrapolated like any other.  A path is done when two successive estimates agree to ``tol``
 (relative to 1 + ‖x*‖); the others go on sampling, up to ``max_samples``, and keep the estimate whose
 successor agreed best — the samples' own accuracy (ε times the growing condition number near a singular
 end) limits how well estimates can agree.  :func:`~linkwork.homotopy.solve.end_points` takes an
@@ -76,24 +77,23 @@ def cycle_number(x0, x1, x2, ratio: float, max_cycle: int) -> np.ndarray:
     return np.where(np.isfinite(c) & (c > 0), np.clip(np.rint(c), 1, max_cycle), 1).astype(np.int64)
 
 
-def _affine(evaluate, X, t, group):
-    """x = X[1:]/X₀ and dx/dt from the Davidenko velocity dX/dt = −H_X⁻¹ H_t."""
+def _velocity(evaluate, X, t, group):
+    """The Davidenko velocity dX/dt = −H_X⁻¹ H_t at projective points X (on the patch)."""
     _, HX, Ht = evaluate(X, np.full(len(X), t), group)
-    dX = -batched_solve(HX, Ht)
-    x = X[:, 1:] / X[:, :1]
-    return x, (dX[:, 1:] - x * dX[:, :1]) / X[:, :1]
+    return -batched_solve(HX, Ht)
 
 
 def power_series_endgame(evaluate: Callable, track_to: Callable, X, group, *, t_e: float = ENDGAME_START,
                          ratio: float = 0.25, tol: float = 1e-11, max_samples: int = 14, max_cycle: int = 8):
-    """(x (N, n), cycle (N,), agreement (N,)): the end points at t = 0 of paths given at t = ``t_e`` as
-    projective points X (N, n + 1), by equations (1)–(2), and how well that estimate agreed with the next,
-    relative to 1 + ‖x‖ (inf: fewer than two estimates).  ``evaluate(X, t, group)`` → (H, H_X, H_t) of
+    """(X (N, n + 1), cycle (N,), agreement (N,)): the projective end points at t = 0 (on the patch) of
+    paths given at t = ``t_e`` as projective points X (N, n + 1), by equations (1)–(2) applied to X —
+    bounded and analytic in s also on a path to infinity (X₀ → 0) — and how well that estimate agreed
+    with the next, relative to ‖X‖ (inf: fewer than two estimates).  ``evaluate(X, t, group)`` → (H, H_X, H_t) of
     the homotopy; ``track_to(X, t_from, t_to, group)`` → (X, status) tracks rows from t_from to t_to.
     A path whose tracking fails stops with the estimates it has."""
     X = np.array(X, dtype=complex)
     group = np.asarray(group, np.int64)
-    N, n = X.shape[0], X.shape[1] - 1
+    N, n = X.shape
     est, cyc = np.full((N, n), np.nan + 0j), np.ones(N, np.int64)
     best, best_x, best_c = np.full(N, np.inf), np.full((N, n), np.nan + 0j), np.ones(N, np.int64)
     done, alive = np.zeros(N, bool), np.ones(N, bool)
@@ -104,7 +104,7 @@ def power_series_endgame(evaluate: Callable, track_to: Callable, X, group, *, t_
         if not len(act):
             break
         x, v = np.full((N, n), np.nan + 0j), np.full((N, n), np.nan + 0j)
-        x[act], v[act] = _affine(evaluate, X[act], t, group[act])
+        x[act], v[act] = X[act], _velocity(evaluate, X[act], t, group[act])
         hist.append((t, x, v))
         if len(hist) >= 3:
             (ta, xa, va), (tb, xb, vb) = hist[-2], hist[-1]
@@ -112,7 +112,7 @@ def power_series_endgame(evaluate: Callable, track_to: Callable, X, group, *, t_
             sa, sb = ta ** (1.0 / c), tb ** (1.0 / c)
             new = hermite_at_zero(sa, xa[act], _dxds(va[act], ta, c), sb, xb[act], _dxds(vb[act], tb, c))
             with np.errstate(invalid="ignore"):
-                diff = np.linalg.norm(new - est[act], axis=1) / (1.0 + np.linalg.norm(new, axis=1))
+                diff = np.linalg.norm(new - est[act], axis=1) / np.linalg.norm(new, axis=1)
             better = diff < best[act]
             b = act[better]
             best[b], best_x[b], best_c[b] = diff[better], new[better], c[better]
@@ -134,14 +134,14 @@ def _dxds(v, t: float, c) -> np.ndarray:
 
 
 def endgame_runner(track: Callable, evaluate: Callable, X_start, group, *, tol: float = 1e-11) -> Callable:
-    """``run(idx)`` → (x (k, n), agreement (k,)) for :func:`~linkwork.homotopy.solve.end_points`: the paths
+    """``run(idx)`` → (X (k, n + 1), agreement (k,)) for :func:`~linkwork.homotopy.solve.end_points`: the paths
     ``idx`` tracked again from their start points X_start[idx] at t = 1 to t_e (``track(X, t_from, t_to,
     group, tol)`` → (X, status)), then :func:`power_series_endgame` with samples tracked to ``tol``."""
     X_start, group = np.asarray(X_start), np.asarray(group, np.int64)
 
     def run(idx):
         idx = np.asarray(idx, np.int64)
-        x = np.full((len(idx), X_start.shape[1] - 1), np.nan + 0j)
+        x = np.full((len(idx), X_start.shape[1]), np.nan + 0j)
         ok = np.full(len(idx), np.inf)
         Xe, status = track(X_start[idx], 1.0, ENDGAME_START, group[idx], tol)
         at = np.flatnonzero(status == REACHED)

@@ -24,7 +24,7 @@ failed and none jumped — then, with probability one over γ, every isolated so
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, 
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
            "summarise_paths", "summarise_batch", "end_points", "projective_singular"]
+
+#: how often solve_polynomials solves a coefficient set again whose paths did not all end cleanly
+RETRIES = 4
 
 
 @dataclass(frozen=True)
@@ -161,18 +164,17 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     by_endgame = np.zeros(len(Xe), bool)
     sing = _singular_ends(evaluate, Xe, ci, act, status, g, opts) if endgame is not None else np.zeros(0, np.int64)
     if len(sing):
-        xs, agree = endgame(ci[sing])
+        Xs, agree = endgame(ci[sing])
         ok = (agree <= ENDGAME_ACCEPT) | (agree < step[sing])
-        ok &= np.linalg.norm(xs, axis=1) <= 1.0 / opts["infinity_tol"]
-        kind[ci[sing[ok]]], x[ci[sing[ok]]] = 0, xs[ok]
-        by_endgame[sing[ok]] = True
-    inf = ~by_endgame & (np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1))
+        Xe[sing[ok]], by_endgame[sing[ok]] = Xs[ok], True
+    inf = np.abs(Xe[:, 0]) <= opts["infinity_tol"] * np.linalg.norm(Xe, axis=1)
     kind[ci[inf]] = 1
-    rest = ~inf & ~by_endgame
-    fi = ci[rest]
+    fi = ci[~inf]
     with np.errstate(divide="ignore", invalid="ignore"):
-        xe = Xe[rest, 1:] / Xe[rest, :1]
-    xe = _newton(Fsq, xe, g[fi]) if len(xe) else xe
+        xe = Xe[~inf, 1:] / Xe[~inf, :1]
+    newton = ~by_endgame[~inf]                          # Newton at a singular end would undo the endgame
+    if newton.any():
+        xe[newton] = _newton(Fsq, xe[newton], g[fi[newton]])
     far = ~(np.linalg.norm(xe, axis=1) <= 1.0 / opts["infinity_tol"])       # Newton ran off: at infinity
     kind[fi[far]] = 1
     kind[fi[~far]], x[fi[~far]] = 0, xe[~far]
@@ -310,13 +312,16 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
 def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = None, tol: float = 1e-8,
                       residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
                       merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000,
-                      max_paths: int = 20000):
+                      max_paths: int = 20000, retries: int = RETRIES):
     """All isolated solutions of ``F`` by the total-degree homotopy: a :class:`HomotopyResult`, or a list
     of them when ``F`` has several coefficient sets (groups, all tracked in one batch).
 
     ``seed`` fixes γ (unless ``gamma`` is given) and the squaring-up matrix; the other tolerances are on
     the normalised system in the caller's (dimensionless) variables.  A total degree above ``max_paths``
-    raises InputError (this NumPy tracker holds every path in memory)."""
+    raises InputError (this NumPy tracker holds every path in memory).  A coefficient set whose paths did
+    not all end cleanly (a failure or a jump) is solved again with seed + 1, … (another γ, patch and
+    squaring-up), up to ``retries`` times, keeping the run with the fewest failures and jumps;
+    ``counts["retries"]`` says how many were run."""
     Fn = PolySystem(F.exponents, normalise_rows(F.coefficients))
     Fsq = square_up(Fn, seed)
     Fsq = PolySystem(Fsq.exponents, normalise_rows(Fsq.coefficients))
@@ -342,5 +347,20 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
 
     endgame = endgame_runner(track, hom.evaluate, projective_starts(np.tile(starts, (B, 1)), tr.patch), group)
     x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, group, hom.evaluate, endgame)
-    out = summarise_batch(Fsq, Fn, (x, kind), opts, D, B)
+    out = [replace(r, counts=dict(r.counts, retries=0)) for r in summarise_batch(Fsq, Fn, (x, kind), opts, D, B)]
+    for k in range(1, retries + 1):
+        bad = [b for b, r in enumerate(out) if not r.complete]
+        if not bad:
+            break
+        again = solve_polynomials(PolySystem(F.exponents, F.coefficients[bad]), seed=seed + k, tol=tol,
+                                  residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol,
+                                  merge_tol=merge_tol, infinity_tol=infinity_tol, max_steps=max_steps,
+                                  max_paths=max_paths, retries=0)
+        for b, r in zip(bad, again if isinstance(again, list) else [again]):
+            if _flaws(r) < _flaws(out[b]):
+                out[b] = replace(r, counts=dict(r.counts, retries=k))
     return out[0] if B == 1 else out
+
+
+def _flaws(r: HomotopyResult) -> int:
+    return r.counts["failed"] + r.counts["path_jumps"]
