@@ -98,8 +98,8 @@ def main(argv=None):
     base, plat = geometry()
     ss, ups = stewart_gough_ss(base, plat), stewart_gough(base, plat)
     t_ss, st = build_time(ss)
-    print(f"SS form: start set {len(st.solutions)} postures by monodromy in {t_ss:.1f} s "
-          f"({st.counts[1]} loops, {st.counts[2]} paths)")
+    print(f"SS form: start set {len(st.solutions)} postures in {t_ss:.1f} s (counts {st.counts.tolist()}: "
+          "monodromy [classes, loops, paths]; quaternion by class [classes, classes again, paths per run])")
     ps = cached_polynomial_system(ss.compile())
     names = ps.loop_model.actuated_names
     start_set(ps)                                                   # into the user cache (loads next time)

@@ -13,9 +13,15 @@ and the actuated values as parameters (an actuated angle a enters the coefficien
 nothing in it is written by hand for a mechanism.  Rows that vanish identically (a planar
 mechanism's out-of-plane rows) are dropped, and terms below 1e-12 of their row's largest, both
 measured at typical values (variables 1, actuated lengths L, angles 0.7) — the rounding of rotation
-matrices, cos(π/2) ≈ 6e-17 — are set to zero so that they do not raise the degrees.  Spherical tree joints are three revolute angles in x-y-z order (three (c, s) pairs: still
-polynomial, but one rotation has two angle triples, so each pose is found twice — a unit quaternion
-or Study parameters would avoid that; not done in this version).
+matrices, cos(π/2) ≈ 6e-17 — are set to zero so that they do not raise the degrees.
+
+A passive spherical tree joint (x-y-z parts R_x(a) R_y(b) R_z(c)) is written by ``spherical``:
+``"angles"`` (the default of :func:`polynomial_system`) as its three (c, s) pairs — entries cubic, two angle
+triples per pose, badly scaled solutions near cos b = 0 —, ``"quaternion"`` (the default of
+:func:`cached_polynomial_system`, which the solvers use) as a unit quaternion (w, x, y, z) with
+R = (w² − |v|²) I + 2 v vᵀ + 2 w [v]× and the equation w² + x² + y² + z² − 1 = 0, substituted in the same
+recursion (:mod:`linkwork.loops.quaternion_form`) and the rows reduced modulo that equation; q and −q
+are one pose.  ``to_q`` maps the solution back to the tree's x-y-z angles.
 
 >>> from linkwork.mechanisms.parallel import four_bar
 >>> ps = polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile())
@@ -43,6 +49,8 @@ from ..homotopy.parameter import (ParameterFamily, build_start_set, cached_start
 from .errors import NoAssemblyError
 from .loopmodel import LoopModel, output_frame
 from .options import check_options
+from .quaternion_form import (SPHERICAL_FORMS, closure_rows, complex_xyz_angles, quaternion_of_xyz, reduce_unit,
+                              quaternion_keys, spherical_tree_joints, start_set_by_class, xyz_angles)
 from .results import LoopSolution
 
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
@@ -63,10 +71,12 @@ CHOP = 1e-12
 class PolynomialSystem:
     """A mechanism's closure as polynomials: ``variables`` (SymPy symbols c_/s_ per passive revolute,
     d_ per passive prismatic, dimensionless), ``parameters`` (one symbol per actuated value, in the
-    mechanism's units), ``equations`` (closure rows, then the circles c² + s² − 1), their monomial form
-    ``exponents`` (T, n) and ``coefficient_exprs`` (m, T), and ``slots``: per passive tree coordinate
-    (column in q, kind "R"/"P", index of its first variable); ``rows``: the row of Φ each closure
-    equation is (the first ``len(rows)`` equations)."""
+    mechanism's units), ``equations`` (closure rows, then the circles c² + s² − 1, then the unit
+    quaternions' w² + x² + y² + z² − 1), their monomial form ``exponents`` (T, n) and
+    ``coefficient_exprs`` (m, T), and ``slots``: per passive tree coordinate not in a quaternion (column
+    in q, kind "R"/"P", index of its first variable); ``rows``: the row of Φ each closure equation is
+    (the first ``len(rows)`` equations); ``quaternions``: per spherical joint in the quaternion form
+    (its three columns a, b, c in q, index of its w; x, y, z follow)."""
 
     loop_model: LoopModel
     variables: tuple
@@ -77,6 +87,7 @@ class PolynomialSystem:
     slots: tuple
     coefficient_function: object
     rows: tuple = ()
+    quaternions: tuple = ()
 
     @property
     def degrees(self) -> np.ndarray:
@@ -105,22 +116,30 @@ class PolynomialSystem:
         return self.system_at(values).evaluate(np.atleast_2d(x))
 
     def to_q(self, x, values) -> np.ndarray:
-        """Tree coordinates (N, nq) of real points x (N, n): q = atan2(s, c), q = L d; actuated = values."""
+        """Tree coordinates (N, nq) of real points x (N, n): q = atan2(s, c), q = L d, a quaternion's
+        x-y-z angles (:func:`~linkwork.loops.quaternion_form.xyz_angles`, |b| ≤ π/2); actuated = values."""
         lm = self.loop_model
         x = np.real(np.atleast_2d(x))
         q = np.zeros((len(x), lm.tree.nq))
         q[:, list(lm.actuated)] = np.asarray(values, dtype=float)
         for col, kind, k in self.slots:
             q[:, col] = np.arctan2(x[:, k + 1], x[:, k]) if kind == "R" else lm.scale * x[:, k]
+        for cols, k in self.quaternions:
+            q[:, list(cols)] = xyz_angles(x[:, k:k + 4])
         return q
 
     def from_q(self, q) -> np.ndarray:
-        """The variables (N, n) of tree coordinates q (N, nq)."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        cols = []
-        for col, kind, _ in self.slots:
-            cols += [np.cos(q[:, col]), np.sin(q[:, col])] if kind == "R" else [q[:, col] / self.loop_model.scale]
-        return np.stack(cols, -1)
+        """The variables (N, n) of tree coordinates q (N, nq) (complex q: their holomorphic continuation)."""
+        q = np.atleast_2d(np.asarray(q, dtype=complex if np.iscomplexobj(q) else float))
+        x = np.zeros((len(q), len(self.variables)), dtype=q.dtype)
+        for col, kind, k in self.slots:
+            if kind == "R":
+                x[:, k], x[:, k + 1] = np.cos(q[:, col]), np.sin(q[:, col])
+            else:
+                x[:, k] = q[:, col] / self.loop_model.scale
+        for cols, k in self.quaternions:
+            x[:, k:k + 4] = quaternion_of_xyz(q[:, list(cols)])
+        return x
 
 
 def _chop(expr, typical: dict):
@@ -132,15 +151,25 @@ def _chop(expr, typical: dict):
     return sympy.Add(*[t for t, m in zip(terms, mags) if m > CHOP * big])
 
 
-def _symbols(lm: LoopModel):
+def _symbols(lm: LoopModel, joints: tuple = ()):
     """(q as a SymPy object array, variables, parameters (``actuated_names`` order), sin/cos replacements,
-    slots)."""
+    slots, quaternion slots, quaternion symbols): the spherical ``joints`` get (w, x, y, z) at their
+    first column, their columns of q are left unused."""
     kinds = lm.coordinate_kinds()
     q = np.empty(lm.tree.nq, dtype=object)
     parameters = [sympy.Symbol(f"a{k}", real=True) for k in range(len(lm.actuated))]
-    variables, repl, slots = [], {}, []
+    variables, repl, slots, qslots, quats = [], {}, [], [], []
+    first = {s.cols[0]: s for s in joints}
+    rest = {c for s in joints for c in s.cols[1:]}
     for i, name in enumerate(lm.q_names):
-        if i in lm.actuated:
+        if i in first:
+            qt = [sympy.Symbol(f"q{e}_{first[i].name}") for e in "wxyz"]
+            qslots.append((first[i].cols, len(variables)))
+            quats.append(tuple(qt))
+            variables += qt
+        elif i in rest:
+            continue
+        elif i in lm.actuated:
             q[i] = parameters[lm.actuated.index(i)]
         elif kinds[i] == "R":
             th = sympy.Symbol(f"_q{i}", real=True)
@@ -154,23 +183,35 @@ def _symbols(lm: LoopModel):
             q[i] = lm.scale * d
             slots.append((i, "P", len(variables)))
             variables.append(d)
-    return q, variables, parameters, repl, tuple(slots)
+    return q, variables, parameters, repl, tuple(slots), tuple(qslots), tuple(quats)
 
 
-def polynomial_system(lm: LoopModel) -> PolynomialSystem:
+def polynomial_system(lm: LoopModel, spherical: str = "angles") -> PolynomialSystem:
     """The polynomial closure of a compiled mechanism (see the module): derived from :meth:`LoopModel.phi`
-    on symbols, checked to be polynomial in the variables (ModelError otherwise)."""
+    on symbols, checked to be polynomial in the variables (ModelError otherwise).  ``spherical``: how a
+    passive spherical tree joint is written, "angles" (three (c, s) pairs) or "quaternion" (a unit
+    quaternion, :mod:`linkwork.loops.quaternion_form`).
+
+    >>> from linkwork.mechanisms.parallel import three_rps
+    >>> ps = polynomial_system(three_rps(0.7, 1.0).compile(), spherical="quaternion")
+    >>> [str(v) for v in ps.variables[6:]], ps.quaternions, str(ps.equations[-1])
+    (['qw_s1', 'qx_s1', 'qy_s1', 'qz_s1'], (((6, 7, 8), 6),), 'qw_s1**2 + qx_s1**2 + qy_s1**2 + qz_s1**2 - 1')
+    """
     if lm.tree.is_symbolic:
         raise InputError("polynomial_system needs a numeric mechanism (no symbolic lengths)")
-    q, variables, parameters, repl, slots = _symbols(lm)
-    rows = lm.phi(q, fast=False)
+    if spherical not in SPHERICAL_FORMS:
+        raise InputError(f"polynomial_system: spherical must be one of {SPHERICAL_FORMS}, got {spherical!r}")
+    joints = spherical_tree_joints(lm) if spherical == "quaternion" else ()
+    q, variables, parameters, repl, slots, qslots, quats = _symbols(lm, joints)
+    rows = closure_rows(lm, q, joints, quats) if joints else lm.phi(q, fast=False)
     thetas = {sympy.Symbol(f"_q{i}", real=True) for i, _, _ in [s for s in slots if s[1] == "R"]}
     eqs, kept = [], []
     kinds = lm.coordinate_kinds()
     typical = {v: 1.0 for v in variables}
     typical.update({p: (lm.scale if kinds[i] == "P" else 0.7) for p, i in zip(parameters, lm.actuated)})
     for i, r in enumerate(rows):
-        e = _chop(sympy.expand(sympy.sympify(r)).xreplace(repl), typical)
+        e = sympy.expand(sympy.sympify(r)).xreplace(repl)
+        e = _chop(reduce_unit(e, quats) if quats else e, typical)
         if e.free_symbols & thetas:
             raise ModelError(f"closure row {r} is not polynomial in (cos q, sin q) of its angles")
         if e.free_symbols & set(variables):
@@ -181,11 +222,12 @@ def polynomial_system(lm: LoopModel) -> PolynomialSystem:
     for _, kind, k in slots:
         if kind == "R":
             eqs.append(variables[k] ** 2 + variables[k + 1] ** 2 - 1)
+    eqs += [sum(v * v for v in qt) - 1 for qt in quats]
     named = [sympy.Symbol(n, real=True) for n in lm.actuated_names]
     eqs = [e.xreplace(dict(zip(parameters, named))) for e in eqs]
     E, Cx = monomial_form(eqs, variables)
     fn = sympy.lambdify(named, list(Cx.ravel()), "numpy")
-    return PolynomialSystem(lm, tuple(variables), tuple(named), tuple(eqs), E, Cx, slots, fn, tuple(kept))
+    return PolynomialSystem(lm, tuple(variables), tuple(named), tuple(eqs), E, Cx, slots, fn, tuple(kept), qslots)
 
 
 def homotopy_solve(ps: PolynomialSystem, actuated: Mapping, *, seed: int = 0, max_paths: int = 20000,
@@ -270,6 +312,8 @@ def complex_q(ps: PolynomialSystem, x, values) -> np.ndarray:
     q[:, list(lm.actuated)] = np.asarray(values, dtype=complex)
     for col, kind, k in ps.slots:
         q[:, col] = -1j * np.log(x[:, k] + 1j * x[:, k + 1]) if kind == "R" else lm.scale * x[:, k]
+    for cols, k in ps.quaternions:              # angles whose R_x R_y R_z is R(q): the pose is R(q)'s
+        q[:, list(cols)] = complex_xyz_angles(x[:, k:k + 4])
     return q
 
 
@@ -283,6 +327,8 @@ def class_keys(ps: PolynomialSystem, classes: str):
     if frame is None:
         return lambda x, p: np.atleast_2d(np.asarray(x, dtype=complex))
     pts = lm.mechanism.point_frames.get(frame, (None,))[0]
+    if ps.quaternions:                          # the pose by the recursion with R(q): no angles
+        return quaternion_keys(ps, frame, pts)
 
     def keys(x, p):
         kin = lm.tree_kinematics(complex_q(ps, x, p), fast=False)
@@ -296,9 +342,21 @@ def class_keys(ps: PolynomialSystem, classes: str):
 
 def _direct(ps: PolynomialSystem) -> bool:
     """Whether the closure is small enough for the total-degree homotopy — its start solves and, with
-    start="auto", its solves — at most DIRECT_MAX_PATHS paths (the degrees of the squared-up system)."""
+    start="auto", its solves — at most DIRECT_MAX_PATHS paths (the degrees of the squared-up system).
+    Never with quaternions: q and −q would be two start solutions of one pose, which the monodromy
+    start set by output pose tracks once."""
+    return not ps.quaternions and _small(ps)
+
+
+def _small(ps: PolynomialSystem) -> bool:
     d = np.sort(ps.degrees)[::-1][:len(ps.variables)]
     return float(np.prod(d.astype(float))) <= DIRECT_MAX_PATHS
+
+
+def _start_method(ps: PolynomialSystem) -> str:
+    """How start_set(method="auto") makes the start set: "total_degree" (every configuration), "by_class"
+    (quaternions, at most DIRECT_MAX_PATHS paths: total degree, one solution per class) or "monodromy"."""
+    return "total_degree" if _direct(ps) else ("by_class" if _small(ps) else "monodromy")
 
 
 def _seed(ps: PolynomialSystem, fam, rng, key_seed: int):
@@ -309,8 +367,13 @@ def _seed(ps: PolynomialSystem, fam, rng, key_seed: int):
     p_scale = np.where(ang, 1.0, lm.scale)
     for attempt in range(8):
         q = 0.7 * (rng.standard_normal(lm.tree.nq) + 1j * rng.standard_normal(lm.tree.nq))
-        x = np.concatenate([[np.cos(q[c]), np.sin(q[c])] if kind == "R" else [q[c] * 0.5 + 0.3j]
-                            for c, kind, _ in ps.slots])
+        x = ps.from_q(q)[0]
+        for c, kind, k in ps.slots:
+            if kind == "P":
+                x[k] = q[c] * 0.5 + 0.3j
+        for _, k in ps.quaternions:             # z / √(z·z): any point of the complex unit sphere (seeds
+            z = rng.standard_normal(4) + 1j * rng.standard_normal(4)      # from angles: one component)
+            x[k:k + 4] = z / np.sqrt(np.sum(z * z))
         try:
             return seed_point(fam, x, generic_parameters(ps, key_seed + 17 * attempt + 1), p_scale=p_scale)
         except ConvergenceError:
@@ -346,17 +409,22 @@ def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "o
     by :func:`start_set_key`, the method and the classes) or made — ``method="total_degree"``: two
     total-degree solves at :func:`generic_parameters` (every configuration); ``"monodromy"``:
     :func:`monodromy_start_set` (one solution per class); ``"auto"``: total degree up to
-    DIRECT_MAX_PATHS paths, else monodromy."""
+    DIRECT_MAX_PATHS paths, else monodromy; with quaternions, up to DIRECT_MAX_PATHS paths, "by_class":
+    the total-degree solve reduced to one solution per class (quaternion_form.start_set_by_class)."""
     if classes not in CLASSES:
         raise InputError(f"start_set: classes must be one of {CLASSES}, got {classes!r}")
-    if method not in ("auto", "total_degree", "monodromy"):
-        raise InputError(f"start_set: method must be 'auto', 'total_degree' or 'monodromy', got {method!r}")
+    if method not in ("auto", "total_degree", "by_class", "monodromy"):
+        raise InputError(f"start_set: method must be 'auto', 'total_degree', 'by_class' or 'monodromy', got {method!r}")
     if method == "auto":
-        method = "total_degree" if _direct(ps) else "monodromy"
+        method = _start_method(ps)
     fam = parameter_family(ps)
     if method == "total_degree":
         key = start_set_key(ps)
         build = (lambda: build_start_set(fam, generic_parameters(ps, int(key[:8], 16)), max_paths=max_paths))
+    elif method == "by_class":
+        key = structure_key(start_set_key(ps), "by_class", classes)
+        build = (lambda: start_set_by_class(fam, generic_parameters(ps, int(key[:8], 16)), class_keys(ps, classes),
+                                            max_paths=max_paths))
     else:
         key = structure_key(start_set_key(ps), "monodromy", classes)
         build = (lambda: monodromy_start_set(ps, classes, seed=int(key[:8], 16) % 100_000))
@@ -412,9 +480,10 @@ class HomotopyModes(list):
 
 
 @lru_cache(maxsize=32)
-def cached_polynomial_system(lm: LoopModel) -> PolynomialSystem:
-    """:func:`polynomial_system`, memoised per compiled model (the latest 32)."""
-    return polynomial_system(lm)
+def cached_polynomial_system(lm: LoopModel, spherical: str = "quaternion") -> PolynomialSystem:
+    """:func:`polynomial_system`, memoised per compiled model and ``spherical`` (the latest 32); spherical
+    tree joints as unit quaternions by default (the form the solvers use)."""
+    return polynomial_system(lm, spherical)
 
 
 def _distinct_configurations(lm: LoopModel, q: np.ndarray) -> list:
@@ -433,9 +502,10 @@ def start_set_info(ps: PolynomialSystem, classes: str = "output") -> dict:
     total-degree solves; "monodromy": loops until 10 in a row and 5 fresh points found nothing new),
     classes, solutions, and (monodromy) loops and paths, or (total degree) its paths per run."""
     st = start_set(ps, classes=classes)
-    mono = not _direct(ps)
-    info = dict(method="monodromy" if mono else "total_degree", classes=classes if mono else "configuration",
-                solutions=int(len(st.solutions)), source=st.source)
+    how = _start_method(ps)
+    mono = how == "monodromy"
+    info = dict(method="monodromy" if mono else "total_degree", classes=classes if how != "total_degree" else
+                "configuration", solutions=int(len(st.solutions)), source=st.source)
     info.update(dict(loops=int(st.counts[1]), paths=int(st.counts[2])) if mono else dict(paths=int(st.counts[2])))
     return info
 
