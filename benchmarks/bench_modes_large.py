@@ -26,16 +26,12 @@ import numpy as np
 
 import linkwork as lw
 from linkwork.loops.polynomial import cached_polynomial_system, homotopy_solve_batch, start_set
-from linkwork.mechanisms.parallel import stewart_gough, stewart_gough_ss
+from linkwork.mechanisms.parallel import stewart_geometry, stewart_gough, stewart_gough_ss
 
 
 def geometry(seed: int = 3):
-    rng = np.random.default_rng(seed)
-    a = np.deg2rad([0, 10, 120, 130, 240, 250]) + 0.05 * rng.standard_normal(6)
-    b = np.deg2rad([-20, 40, 100, 160, 220, 280]) + 0.05 * rng.standard_normal(6)
-    base = np.stack([np.cos(a), np.sin(a), 0.1 * rng.standard_normal(6)], 1)
-    plat = 0.6 * np.stack([np.cos(b), np.sin(b), 0.1 * rng.standard_normal(6)], 1)
-    return base, plat
+    """The Stewart–Gough geometry of the benchmark (:func:`linkwork.mechanisms.parallel.stewart_geometry`)."""
+    return stewart_geometry(seed)
 
 
 def instances(base, plat, k: int, seed: int = 11) -> np.ndarray:

@@ -12,6 +12,7 @@ import pytest
 import linkwork as lw
 from linkwork.loops.polynomial import (cached_polynomial_system, class_keys, homotopy_modes, homotopy_solve_batch,
                                        start_set)
+from linkwork.mechanisms import parallel
 from linkwork.mechanisms.parallel import delta_robot, stewart_gough, stewart_gough_ss, three_rps, three_rps_ss
 
 LECTURE = {"l1": 1.2, "l2": 1.0, "l3": 0.8}
@@ -50,12 +51,7 @@ def test_lecture_3rps_joint_graph_has_the_16_postures_of_its_ss_form():
 
 @pytest.fixture(scope="module")
 def stewart_geometry():
-    rng = np.random.default_rng(3)
-    a = np.deg2rad([0, 10, 120, 130, 240, 250]) + 0.05 * rng.standard_normal(6)
-    b = np.deg2rad([-20, 40, 100, 160, 220, 280]) + 0.05 * rng.standard_normal(6)
-    base = np.stack([np.cos(a), np.sin(a), 0.1 * rng.standard_normal(6)], 1)
-    plat = 0.6 * np.stack([np.cos(b), np.sin(b), 0.1 * rng.standard_normal(6)], 1)
-    return base, plat
+    return parallel.stewart_geometry(3)
 
 
 def _legs(base, plat, R, p):

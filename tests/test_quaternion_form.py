@@ -15,17 +15,12 @@ from linkwork.homotopy.certify import ALPHA_0, alpha_test
 from linkwork.loops.polynomial import (cached_polynomial_system, homotopy_modes, homotopy_solve_batch,
                                        polynomial_system, start_set, start_set_key)
 from linkwork.loops.quaternion_form import quaternion_of_xyz, reduce_unit, rotation, xyz_angles
-from linkwork.mechanisms.parallel import four_bar, stewart_gough, stewart_gough_ss, three_rps
+from linkwork.mechanisms.parallel import four_bar, stewart_geometry, stewart_gough, stewart_gough_ss, three_rps
 from linkwork.so3 import rot_x, rot_y, rot_z
 
 
 def _geometry(seed=3):
-    rng = np.random.default_rng(seed)
-    a = np.deg2rad([0, 10, 120, 130, 240, 250]) + 0.05 * rng.standard_normal(6)
-    b = np.deg2rad([-20, 40, 100, 160, 220, 280]) + 0.05 * rng.standard_normal(6)
-    base = np.stack([np.cos(a), np.sin(a), 0.1 * rng.standard_normal(6)], 1)
-    plat = 0.6 * np.stack([np.cos(b), np.sin(b), 0.1 * rng.standard_normal(6)], 1)
-    return base, plat
+    return stewart_geometry(seed)
 
 
 def _legs(lm, q):

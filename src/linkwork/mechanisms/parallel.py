@@ -21,7 +21,7 @@ from ..loops import Mechanism
 from ..so3 import rot_z
 
 __all__ = ["four_bar", "slider_crank", "three_rps", "three_rps_ss", "stewart_gough", "stewart_gough_ss",
-           "planar_3rpr", "delta_robot"]
+           "stewart_geometry", "planar_3rpr", "delta_robot"]
 
 
 def _circle_intersection(B, D, b, c, sign=1.0):
@@ -223,6 +223,24 @@ def _free_platform(m: Mechanism) -> None:
     m.add_joint("pz", "P", "cy", "cz", axis=(0, 0, 1))
     m.add_joint("rot", "spherical", "cz", "platform")
     m.virtual_joints = {"px", "py", "pz", "rot"}
+
+
+def stewart_geometry(seed: int = 3) -> tuple:
+    """(base_points (6, 3), platform_points (6, 3)): a 6-6 Stewart–Gough geometry in general position —
+    attachment points near the angles (0, 10, 120, 130, 240, 250)° on the unit base circle and
+    (−20, 40, 100, 160, 220, 280)° on a platform circle of radius 0.6, each perturbed by 0.05 rad and
+    lifted by 0.1 σ out of plane (seeded), so that no special structure lowers the count of 40 postures.
+
+    >>> base, plat = stewart_geometry()
+    >>> base.shape, plat.shape, bool(abs(np.linalg.norm(base[:, :2], axis=1) - 1).max() < 1e-12)
+    ((6, 3), (6, 3), True)
+    """
+    rng = np.random.default_rng(seed)
+    a = np.deg2rad([0, 10, 120, 130, 240, 250]) + 0.05 * rng.standard_normal(6)
+    b = np.deg2rad([-20, 40, 100, 160, 220, 280]) + 0.05 * rng.standard_normal(6)
+    base = np.stack([np.cos(a), np.sin(a), 0.1 * rng.standard_normal(6)], 1)
+    plat = 0.6 * np.stack([np.cos(b), np.sin(b), 0.1 * rng.standard_normal(6)], 1)
+    return base, plat
 
 
 def stewart_gough_ss(base_points, platform_points, home_height: float | None = None) -> Mechanism:
