@@ -58,8 +58,14 @@ def asarray(x, symbolic: bool | None = None) -> np.ndarray:
 
     Nested lists that contain any SymPy expression become object arrays whose
     plain numbers are turned into exact SymPy numbers (so ``1`` stays ``1``,
-    never ``1.0``).  ``symbolic=True`` forces an object array.
+    never ``1.0``).  ``symbolic=True`` forces an object array.  A masked array is an InputError (which
+    values count is the caller's choice: ``x.filled(v)``); other ndarray subclasses (``np.matrix``) are read
+    as plain arrays.
     """
+    if isinstance(x, np.ma.MaskedArray):
+        raise InputError("a masked array: pass plain values (x.filled(value), or x.data to use the masked ones)")
+    if isinstance(x, np.ndarray) and type(x) is not np.ndarray:
+        x = np.asarray(x)
     if isinstance(x, np.ndarray) and x.dtype != object and not symbolic:
         if x.dtype.kind in "biu":
             return x.astype(float)

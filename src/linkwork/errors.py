@@ -7,7 +7,8 @@ argument or model element at fault.
 
 from __future__ import annotations
 
-__all__ = ["LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError"]
+__all__ = ["LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError", "LinkworkWarning",
+           "NonFiniteWarning"]
 
 
 class LinkworkError(Exception):
@@ -28,3 +29,11 @@ class ConvergenceError(LinkworkError, RuntimeError):
 
 class SingularityError(LinkworkError, RuntimeError):
     """A configuration is singular for the requested operation."""
+
+
+class LinkworkWarning(UserWarning):
+    """Base class of linkwork's own warnings (those not about closed loops: see linkwork.loops.LoopWarning)."""
+
+
+class NonFiniteWarning(LinkworkWarning, RuntimeWarning):
+    """Results overflowed the float range although every input was finite; those entries are NaN."""

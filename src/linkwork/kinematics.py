@@ -29,20 +29,22 @@ not a spatial acceleration.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Mapping, NamedTuple
 
 import numpy as np
 
 from . import backend as bk
-from .errors import InputError
+from .errors import InputError, NonFiniteWarning
 from .framemotion import FrameMotion, fixed_frame_motion, transport
 from .joints import joint_rates, joint_transform
 from .model import Model
 from .se3 import make_T
 from .so3 import matvec, transpose
 
-__all__ = ["Kinematics", "kinematics", "joint_vector", "BodyState", "BodyConstants", "body_step", "body_constants"]
+__all__ = ["Kinematics", "kinematics", "joint_vector", "BodyState", "BodyConstants", "body_step", "body_constants",
+           "flag_overflow"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,12 +139,52 @@ class Kinematics:
         return self.frame(name)
 
 
+_RESULT_FIELDS = ("R_WB", "p_WB", "w_WB_B", "v_WB_B", "alpha_WB_B", "a_WB_B")
+
+
+def flag_overflow(kin: "Kinematics", where: str = "kinematics") -> "Kinematics":
+    """Results that overflowed from finite inputs (|x| beyond 1.8e308: rates ~1e160 square to inf, and
+    inf − inf is NaN) become NaN in every engine alike, with one :class:`~linkwork.errors.NonFiniteWarning`
+    naming the fields; ``kin`` (its arrays changed in place) is returned.  One sum per field when all is
+    finite (a finite sum means every entry is finite).
+
+    >>> import warnings, numpy as np, linkwork as lw
+    >>> m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
+    >>> with warnings.catch_warnings(record=True) as w:
+    ...     warnings.simplefilter("always")
+    ...     kin = lw.kinematics(m, [0.0, 0.0, 0.0], [1e160, 0.0, 0.0], [0.0, 0.0, 0.0])
+    >>> bool(np.isnan(kin.a_WB_B).any()), bool(np.isinf(kin.a_WB_B).any()), w[0].category.__name__
+    (True, False, 'NonFiniteWarning')
+    """
+    bad = []
+    for f in _RESULT_FIELDS:
+        x = getattr(kin, f)
+        if x is None or x.dtype.kind != "f" or x.size == 0:
+            continue
+        with np.errstate(over="ignore", invalid="ignore"):
+            if np.isfinite(x.sum()):
+                continue
+        mask = ~np.isfinite(x)
+        if mask.any():
+            x[mask] = np.nan
+            bad.append(f"{int(mask.sum())} of {f}")
+    if bad:
+        warnings.warn(f"{where}: results overflowed the float range from finite inputs ({', '.join(bad)}); they "
+                      "are NaN — rates or lengths this large do not fit in float64 (scale them down)",
+                      NonFiniteWarning, stacklevel=3)
+    return kin
+
+
 def joint_vector(model: Model, x, name: str = "q") -> np.ndarray:
     """Validate a joint-space input and return it as an array of shape (..., nq).
 
     ``x`` may be an array-like (..., nq) or a mapping from coordinate names to
-    values.  Numbers must be finite; SymPy expressions give an object array.
+    values.  Numbers must be finite; SymPy expressions give an object array.  A mapping's values
+    broadcast against each other (a scalar holds a coordinate fixed); shapes that do not are an
+    InputError naming them, as is a ``model`` that is not a Model.
     """
+    if not isinstance(model, Model):
+        raise InputError(f"model must be a linkwork Model, got {type(model).__name__}")
     if isinstance(x, Mapping):
         unknown = sorted(set(x) - set(model.q_names))
         if unknown:
@@ -154,7 +196,11 @@ def joint_vector(model: Model, x, name: str = "q") -> np.ndarray:
             vals = [bk.asarray(x[k]) for k in model.q_names]
         except InputError as e:
             raise InputError(f"{name}: {e}") from None
-        shape = np.broadcast_shapes(*[v.shape for v in vals]) if vals else ()
+        try:
+            shape = np.broadcast_shapes(*[v.shape for v in vals]) if vals else ()
+        except ValueError:
+            shapes = ", ".join(f"{k} {v.shape}" for k, v in zip(model.q_names, vals))
+            raise InputError(f"{name}: the values' shapes do not broadcast against each other: {shapes}") from None
         arr = np.stack([np.broadcast_to(v, shape) for v in vals], -1) if vals else np.zeros((0,))
         x = bk.asarray(arr)
     else:
@@ -312,12 +358,14 @@ def kinematics(model: Model, q, qd=None, qdd=None) -> Kinematics:
     ground = BodyState(I3, zero3, *((zero3, zero3) if qd is not None else (None, None)),
                        *((zero3, zero3) if qdd is not None else (None, None)))
     states = [ground]
-    for i in range(1, model.n_bodies):
-        states.append(body_step(states[model.parent[i]], model.joint_type[i], consts[i], model.has_post[i],
-                                *_joint_inputs(model, i, q, qd, qdd)))
+    with np.errstate(over="ignore", invalid="ignore"):           # an overflow is flagged once, below
+        for i in range(1, model.n_bodies):
+            states.append(body_step(states[model.parent[i]], model.joint_type[i], consts[i], model.has_post[i],
+                                    *_joint_inputs(model, i, q, qd, qdd)))
     tails = ((3, 3), (3,), (3,), (3,), (3,), (3,))
 
     def st(xs, tail):
         return None if xs[0] is None else np.stack([np.broadcast_to(x, batch + tail) for x in xs], -1 - len(tail))
 
-    return Kinematics(model, *(st(xs, tail) for xs, tail in zip(zip(*states), tails)))
+    kin = Kinematics(model, *(st(xs, tail) for xs, tail in zip(zip(*states), tails)))
+    return kin if symbolic else flag_overflow(kin)

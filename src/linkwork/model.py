@@ -29,6 +29,7 @@ closed-loop API, which cuts them into a tree plus constraints.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -56,6 +57,15 @@ class Frame:
     body: int
     R_BF: np.ndarray
     p_BF: np.ndarray
+
+
+def _constant_array(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+_I3, _Z3 = _constant_array(np.eye(3)), _constant_array(np.zeros(3))   # shared rows of the builder (read-only)
 
 
 def frozen(a: np.ndarray) -> np.ndarray:
@@ -247,19 +257,24 @@ def _unit_axis(axis, where: str) -> np.ndarray:
         raise ModelError(f"{where}: axis must be 3 numbers, got shape {a.shape}")
     if a.dtype == object:
         return a
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ModelError(f"{where}: axis has non-finite entries {a.tolist()}")
-    norm = float(np.linalg.norm(a))
-    if norm < 1e-12:
+    scale = float(np.abs(a).max())                    # scaled before the norm: 1e200 1e200 0 is no overflow
+    b = a / scale if scale > 0 else a
+    norm = math.hypot(*b.tolist())
+    if scale * norm < 1e-12:
         raise ModelError(f"{where}: joint axis {a.tolist()} is zero; give a non-zero direction")
-    return a / norm
+    return b / norm
 
 
 def _rotation(R, rpy, where: str) -> np.ndarray:
     if R is not None and rpy is not None:
         raise ModelError(f"{where}: give either R or rpy, not both")
     if R is None:
-        R = rpy_to_R(constant(rpy if rpy is not None else (0, 0, 0), where))
+        rpy = constant(rpy if rpy is not None else (0, 0, 0), where)
+        if rpy.shape == (3,) and rpy.dtype == float and np.isfinite(rpy).all():
+            return rpy_to_R(rpy)                        # a rotation by construction: nothing to check
+        R = rpy_to_R(rpy)
     R = constant(R, where)
     if R.shape != (3, 3):
         raise ModelError(f"{where}: rotation must be 3×3, got shape {R.shape}")
@@ -312,6 +327,8 @@ class ModelBuilder:
         self._q_names: list[str] = []
         self._limits: list[tuple[float, float]] = []
         self._frames: dict[str, Frame] = {}
+        self._position = {"ground": 0}                  # body name -> index (lookups in O(1): linear building)
+        self._q_taken: set[str] = set()
 
     # --------------------------------------------------------------- helpers
     def _index(self, body, where: str) -> int:
@@ -319,13 +336,19 @@ class ModelBuilder:
             if 0 <= int(body) < len(self._names):
                 return int(body)
             raise ModelError(f"{where}: parent index {body} does not exist (there are {len(self._names)} bodies)")
-        if body not in self._names:
-            raise ModelError(f"{where}: parent {body!r} does not exist; add it first (bodies: {self._names})")
-        return self._names.index(body)
+        try:
+            return self._position[body]
+        except (KeyError, TypeError):
+            pass
+        shown = self._names if len(self._names) <= 20 else self._names[:10] + ["…"] + self._names[-5:]
+        raise ModelError(f"{where}: parent {body!r} does not exist; add it first (bodies: {shown})")
 
     def _append(self, name, parent, jtype, axis, R_PJ, p_PJ, q_name, limits, R_MB=None, p_MB=None):
-        if name in self._names or name in self._frames:
+        if name in self._position or name in self._frames:
             raise ModelError(f"a body or frame named {name!r} already exists")
+        if jtype != "fixed" and q_name in self._q_taken:       # checked first: a refused body leaves no trace
+            raise ModelError(f"joint coordinate name {q_name!r} is used twice")
+        self._position[name] = len(self._names)
         self._names.append(name)
         self._parent.append(parent)
         self._type.append(jtype)
@@ -333,14 +356,13 @@ class ModelBuilder:
         self._R_PJ.append(R_PJ)
         self._p_PJ.append(p_PJ)
         post = R_MB is not None or p_MB is not None
-        self._R_MB.append(R_MB if R_MB is not None else np.eye(3))
-        self._p_MB.append(p_MB if p_MB is not None else np.zeros(3))
+        self._R_MB.append(R_MB if R_MB is not None else _I3)
+        self._p_MB.append(p_MB if p_MB is not None else _Z3)
         self._post.append(post)
         if jtype == "fixed":
             self._qidx.append(-1)
         else:
-            if q_name in self._q_names:
-                raise ModelError(f"joint coordinate name {q_name!r} is used twice")
+            self._q_taken.add(q_name)
             self._qidx.append(len(self._q_names))
             self._q_names.append(q_name)
             lo, hi = (-np.inf, np.inf) if limits is None else limits
@@ -422,7 +444,7 @@ class ModelBuilder:
     def add_frame(self, name: str, body, xyz=(0, 0, 0), rpy=None, R=None) -> str:
         """Name a frame (or point, if only ``xyz`` matters) fixed on ``body``."""
         where = f"frame {name!r}"
-        if name in self._names or name in self._frames:
+        if name in self._position or name in self._frames:
             raise ModelError(f"a body or frame named {name!r} already exists")
         b = self._index(body, where)
         self._frames[name] = Frame(name, b, _rotation(R, rpy, where), _vector(xyz, where))

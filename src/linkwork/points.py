@@ -55,6 +55,8 @@ def point_kinematics(kin: Kinematics, body, r, v_rel=None, a_rel=None, expressed
     (orientation R_WB: a point is a frame with R_BF = I); ``.p``, ``.v``, ``.a``
     are expressed in ``expressed_in`` (``"world"`` or a body name).
     """
+    if not isinstance(kin, Kinematics):
+        raise InputError(f"kin must be the Kinematics of lw.kinematics(model, q, ...), got {type(kin).__name__}")
     b = kin.index(body)
     r = _vec3(r, "r")
     R = kin.R_WB[..., b, :, :]
@@ -88,4 +90,6 @@ def frame_kinematics(kin: Kinematics, frame: str) -> FrameMotion:
     The :class:`~linkwork.framemotion.FrameMotion` has the pose (R_WF, p_WF), the vectors in W
     (``w_WF_W`` …) and in F itself (``w_WF_F``, ``v_WF_F``, ``alpha_WF_F``, ``a_WF_F``).
     """
+    if not isinstance(kin, Kinematics):
+        raise InputError(f"kin must be the Kinematics of lw.kinematics(model, q, ...), got {type(kin).__name__}")
     return kin.frame(frame)

@@ -83,6 +83,8 @@ def merge_fixed(model: Model, keep=()) -> Model:
     ``T_A,i``, and its frames F move to A at ``T_A,i · T_iF``.  Returns ``model``
     itself when nothing is fixed.
     """
+    if not isinstance(model, Model):
+        raise ModelError(f"merge_fixed: model must be a linkwork Model, got {type(model).__name__}")
     kept = _keep_set(model, keep)
     n = model.n_bodies
     removed = [i for i in range(1, n) if model.joint_type[i] == "fixed" and i not in kept]

@@ -13,6 +13,8 @@ array([0., 1., 0.])
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import backend as bk
@@ -25,6 +27,7 @@ __all__ = [
     "matvec",
     "transpose",
     "rot_axis",
+    "safe_norm",
     "rot_x",
     "rot_y",
     "rot_z",
@@ -87,6 +90,19 @@ def vee(S):
         [(S[..., 2, 1] - S[..., 1, 2]) / 2, (S[..., 0, 2] - S[..., 2, 0]) / 2, (S[..., 1, 0] - S[..., 0, 1]) / 2],
         axis=-1,
     )
+
+
+def safe_norm(v) -> np.ndarray:
+    """Euclidean length over the last axis, scaled first: ‖v‖ = s ‖v / s‖ with s = max |vᵢ|, so that
+    entries of 1e200 (whose squares overflow) or 1e-200 (whose squares underflow) give their true length.
+
+    >>> float(safe_norm([1e200, 1e200, 0.0])) / 1e200, float(safe_norm([0.0, 0.0, 0.0]))
+    (1.4142135623730951, 0.0)
+    """
+    v = np.asarray(v, dtype=float)
+    s = np.abs(v).max(axis=-1, keepdims=True, initial=0.0)
+    with np.errstate(over="ignore"):
+        return s[..., 0] * np.sqrt(np.sum((v / np.where(s > 0, s, 1.0)) ** 2, axis=-1))
 
 
 def rot_axis(axis, angle):
@@ -158,7 +174,35 @@ def rpy_to_R(rpy):
     """
     rpy = bk.asarray(rpy)
     _check_last(rpy, 3, "rpy")
-    return rot_z(rpy[..., 2]) @ rot_y(rpy[..., 1]) @ rot_x(rpy[..., 0])
+    if rpy.dtype == object:
+        return rot_z(rpy[..., 2]) @ rot_y(rpy[..., 1]) @ rot_x(rpy[..., 0])
+    return _rpy_numeric(rpy)
+
+
+def _rpy_numeric(rpy: np.ndarray) -> np.ndarray:
+    """R_z(y) R_y(p) R_x(r) for numbers, written out (one vectorised pass, no 3×3 products).
+
+    A = R_z R_y = [[cy cp, −sy, cy sp], [sy cp, cy, sy sp], [−sp, 0, cp]]; then
+    R = A R_x: column 0 is A's, column 1 is A₁ cr + A₂ sr, column 2 is A₂ cr − A₁ sr.
+    One float rotation (a model builder's case, once per body) takes the scalar road.
+    """
+    rpy = rpy.astype(np.result_type(rpy.dtype, np.float64), copy=False)
+    if rpy.shape == (3,) and rpy.dtype == np.float64:
+        (cr, cp, cy), (sr, sp, sy) = [math.cos(v) for v in rpy.tolist()], [math.sin(v) for v in rpy.tolist()]
+        R = np.empty((3, 3))
+    else:
+        c, s = np.cos(rpy), np.sin(rpy)
+        (cr, cp, cy), (sr, sp, sy) = np.moveaxis(c, -1, 0), np.moveaxis(s, -1, 0)
+        R = np.empty(rpy.shape + (3,), dtype=c.dtype)
+    a02, a12 = cy * sp, sy * sp
+    R[..., 0, 0], R[..., 1, 0], R[..., 2, 0] = cy * cp, sy * cp, -sp
+    R[..., 0, 1] = a02 * sr - sy * cr
+    R[..., 1, 1] = cy * cr + a12 * sr
+    R[..., 2, 1] = cp * sr
+    R[..., 0, 2] = a02 * cr + sy * sr
+    R[..., 1, 2] = a12 * cr - cy * sr
+    R[..., 2, 2] = cp * cr
+    return R
 
 
 def R_to_rpy(R):

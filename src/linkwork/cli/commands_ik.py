@@ -24,7 +24,7 @@ from ..errors import InputError
 from ..loops.ik import default_guess, inverse_kinematics
 from ..report import package_version
 from ..so3 import R_to_rpy, rpy_to_R
-from .common import float_arg, print_text, values
+from .common import float_arg, int_arg, print_text, values
 from .loaded import load
 
 __all__ = ["configure_ik", "run_ik"]
@@ -43,7 +43,7 @@ def configure_ik(p: argparse.ArgumentParser) -> None:
                         "coordinate order or name=value pairs (names left out: mid-limits, else 0)")
     p.add_argument("--deg", action="store_true", help="angles (--rpy, revolute --guess, the output) in degrees")
     p.add_argument("--tol", type=float_arg, help="tolerance on |Δp|/L and |Δθ| (default 1e-12)")
-    p.add_argument("--max-iter", type=int, default=200, help="most Levenberg–Marquardt iterations (default 200)")
+    p.add_argument("--max-iter", type=int_arg, default=200, help="most Levenberg–Marquardt iterations (default 200)")
     p.add_argument("--all", action="store_true",
                    help="list every solution of the pose (needs --rpy, takes no --guess): the loop closure solved "
                         "by homotopy (linkwork.loops.ik_closure); those outside the joint limits listed apart")

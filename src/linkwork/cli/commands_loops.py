@@ -18,7 +18,7 @@ import numpy as np
 from .. import report
 from ..errors import InputError
 from ..loops import assembly_modes, solve
-from .common import add_loop_options, add_output_options, emit
+from .common import add_loop_options, add_output_options, emit, int_arg
 from .loaded import (actuated_values, coordinates, default_output, guess, load, need_loops, point,
                      point_frame, rates, rigid, roles, state)
 
@@ -80,9 +80,10 @@ def configure_modes(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", nargs="+", metavar="NAME=VALUE", required=True,
                    help="actuated joint values (rad or m), name=value or in the actuated order")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
-    p.add_argument("--starts", type=int, default=None, metavar="N",
+    p.add_argument("--starts", type=int_arg, default=None, metavar="N",
                    help="seeded random starts of multistart (default 200; giving it picks multistart)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the starts or of the homotopy's γ (default 0)")
+    p.add_argument("--seed", type=int_arg, default=0,
+                   help="random seed of the starts or of the homotopy's γ (default 0)")
     p.add_argument("--method", choices=("multistart", "homotopy"), default=None,
                    help="homotopy (the default: every mode, with path counts and certificates; a large mechanism "
                         "first builds its start set by monodromy, once, cached) or multistart (fast, may miss modes)")

@@ -18,7 +18,7 @@ from .. import plot
 from ..errors import InputError
 from ..kinematics import kinematics
 from ..loops import follow, solve
-from .common import check_suffix, print_text, read_csv, values
+from .common import check_suffix, int_arg, print_text, read_csv, values
 from .loaded import actuated_values, guess, load
 
 __all__ = ["configure_plot", "run_plot", "configure_animate", "run_animate"]
@@ -31,7 +31,7 @@ def configure_plot(p: argparse.ArgumentParser) -> None:
     g.add_argument("--q", nargs="+", metavar="Q", help="all tree coordinates (order or name=value), drawn as given")
     g.add_argument("--set", nargs="+", metavar="NAME=VALUE", help="actuated values; closed loops are solved first")
     p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
-    p.add_argument("--mode", type=int, metavar="K", help="draw assembly mode K as numbered by 'linkwork modes'")
+    p.add_argument("--mode", type=int_arg, metavar="K", help="draw assembly mode K as numbered by 'linkwork modes'")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
     p.add_argument("-o", "--output", required=True, metavar="PICTURE", help="the picture to write: .png, .svg or .pdf")
     p.add_argument("--frames", action="store_true", help="draw every body's x, y, z axes (red, green, blue)")
@@ -82,7 +82,7 @@ def configure_animate(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, metavar="GIF", help="the animation to write (.gif)")
     p.add_argument("--fps", type=float, help="frames per second (default: real time from the t column, else 15)")
     p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
-    p.add_argument("--mode", type=int, metavar="K", help="follow assembly mode K (numbered at the first row)")
+    p.add_argument("--mode", type=int_arg, metavar="K", help="follow assembly mode K (numbered at the first row)")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
     p.add_argument("--frames", action="store_true", help="draw every body's axes")
     p.add_argument("--title", help="the animation's title (default: the mechanism's name)")

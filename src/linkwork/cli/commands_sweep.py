@@ -14,6 +14,7 @@ one range of a closed loop follows one assembly mode step by step
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import warnings
 
@@ -24,7 +25,7 @@ from ..errors import InputError
 from ..loops import follow
 from ..sweep import CHUNK_LOOP, CHUNK_TREE, sweep
 from .commands_basic import ENGINE_CHOICES, ENGINE_HELP
-from .common import PROG, check_suffix, parse_range, print_text, values
+from .common import PROG, OutputFile, check_suffix, int_arg, parse_range, print_text, values
 from .loaded import default_output, guess, load, output_arrays, rates
 
 __all__ = ["configure_sweep", "run_sweep"]
@@ -38,7 +39,7 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
                    help="values of the other inputs (default: the file's home for closed loops, 0 for trees)")
     p.add_argument("--rates", nargs="+", metavar="NAME=VALUE", help="input rates: adds velocity columns")
     p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
-    p.add_argument("--mode", type=int, metavar="K", help="follow assembly mode K (numbered at the first sample)")
+    p.add_argument("--mode", type=int_arg, metavar="K", help="follow assembly mode K (numbered at the first sample)")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
     p.add_argument("--output", action="append", metavar="NAME", dest="outputs",
                    help="a body, point or point frame whose motion to write (repeatable; default: as for "
@@ -51,13 +52,13 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
                    help="replace the sweep already in --out-dir (its files are removed first); without it, refused")
     p.add_argument("--resume", action="store_true",
                    help="finish the interrupted sweep in --out-dir (the same command): only its chunks not written")
-    p.add_argument("--chunk", type=int, metavar="N",
+    p.add_argument("--chunk", type=int_arg, metavar="N",
                    help="samples per chunk: the unit of work, memory and progress (default: about 1/50 of the "
                         "sweep, at most 32768 for trees and 1024 for closed loops)")
     p.add_argument("--scheduler", metavar="ADDRESS|local",
                    help="run the chunks on Dask: 'local' (a local cluster of --workers processes, closed at the "
                         "end) or a scheduler address such as tcp://host:8786 (needs linkwork's 'dist' extra)")
-    p.add_argument("--workers", type=int, metavar="N", help="worker processes of --scheduler local (default 2)")
+    p.add_argument("--workers", type=int_arg, metavar="N", help="worker processes of --scheduler local (default 2)")
     p.add_argument("--engine", choices=ENGINE_CHOICES, default="auto", help=ENGINE_HELP)
     p.add_argument("--plot", metavar="PICTURE", help="also plot the histories (one range) or the workspace (several)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -103,7 +104,15 @@ def _header(ctx, outputs, with_rates: bool) -> list:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
+    """The outputs (-o, --plot) are claimed before anything is computed, and written whole or not at all."""
     _check_flags(args)
+    with contextlib.ExitStack() as stack:
+        args.csv_out = None if args.csv is None else stack.enter_context(OutputFile(args.csv, "-o"))
+        args.plot_out = None if not args.plot else stack.enter_context(OutputFile(args.plot, "--plot"))
+        return _run_sweep(args)
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
     ctx = load(args.file)
     names = ctx.input_names()
     ranges = [parse_range(t, names, ctx.input_kinds, args.deg) for t in args.ranges]
@@ -181,12 +190,12 @@ def _follow_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
         prog.close()
     header = _header(ctx, outputs, qd is not None)
     rows = _table_rows(ctx, q_rows, kin_rows, outputs, qd is not None)
-    n = report.write_csv(args.csv, header, rows)
+    n = args.csv_out.write(lambda path: report.write_csv(path, header, rows))
     msg = f"wrote {args.csv}: {n} rows, {len(header)} columns ({', '.join(header[:3])}, …)"
     if stopped is not None:
         msg += f"; the path was followed for {stopped} of {N} samples"
     if args.plot:
-        report.sweep_plot(args.plot, header, rows, rn, outputs, ctx.name)
+        args.plot_out.write(lambda path: report.sweep_plot(path, header, rows, rn, outputs, ctx.name))
         msg += f"; plotted to {args.plot}"
     print_text(msg.replace("…", "...") + "\n")
     return 0
@@ -229,7 +238,7 @@ def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
     table = list(rows()) if args.plot else None
     parts = []
     if args.csv is not None:
-        n = report.write_csv(args.csv, header, table if table is not None else rows())
+        n = args.csv_out.write(lambda path: report.write_csv(path, header, table if table is not None else rows()))
         parts.append(f"wrote {args.csv}: {n} rows, {len(header)} columns ({', '.join(header[:3])}, …)")
     if args.out_dir is not None:
         shown = list(res.keys())
@@ -239,7 +248,7 @@ def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
         parts[-1] += f" (on {res.manifest.get('scheduler', args.scheduler)})"
     msg = "; ".join(parts)
     if args.plot:
-        report.sweep_plot(args.plot, header, table, rn, outputs, ctx.name)
+        args.plot_out.write(lambda path: report.sweep_plot(path, header, table, rn, outputs, ctx.name))
         msg += f"; plotted to {args.plot}"
     print_text(msg.replace("…", "...") + "\n")
     return 0

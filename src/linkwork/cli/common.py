@@ -12,10 +12,14 @@ as :data:`MINUS` (:func:`protect_values`).  Errors are :class:`~linkwork.errors.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import errno
 import math
+import os
 import re
 import sys
+import tempfile
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -23,9 +27,9 @@ from ..errors import InputError, LinkworkError
 from ..io.expressions import decimal, evaluate, nonfinite_word
 from ..report import supports_unicode, to_json
 
-__all__ = ["PROG", "EXIT_ERROR", "MINUS", "UsageError", "Parser", "number", "float_arg", "values", "print_text",
-           "use_unicode", "dedupe", "one_line", "emit", "add_output_options", "add_loop_options", "check_suffix",
-           "read_csv", "parse_range", "protect_values"]
+__all__ = ["PROG", "EXIT_ERROR", "MINUS", "UsageError", "Parser", "number", "float_arg", "int_arg", "values",
+           "print_text", "use_unicode", "dedupe", "one_line", "emit", "add_output_options", "add_loop_options", "check_suffix",
+           "read_csv", "parse_range", "protect_values", "OutputFile", "NO_SPACE"]
 
 PROG = "linkwork"
 EXIT_ERROR = 2
@@ -75,6 +79,23 @@ def float_arg(text: str) -> float:
 
 
 float_arg.__name__ = "float"          # argparse names the type in its message: "invalid float value: 'x'"
+
+_WHOLE = re.compile(r"[+-]?[0-9]+", re.ASCII)
+
+
+def int_arg(text: str) -> int:
+    """argparse type: a whole number in ASCII digits — Python's int() would also read "1_0" (10), "١" and "１".
+
+    >>> int_arg("12"), int_arg("-3")
+    (12, -3)
+    """
+    t = text.replace(MINUS, "-", 1) if text.startswith(MINUS) else text
+    if not _WHOLE.fullmatch(t.strip()):
+        raise ValueError(f"not a whole number: {text!r}")
+    return int(t)
+
+
+int_arg.__name__ = "int"              # "invalid int value: 'x'"
 
 
 def _pairs(tokens, names, what: str) -> dict:
@@ -130,7 +151,7 @@ def parse_range(tok: str, names, kinds, deg: bool):
         raise InputError(f"--range: unknown name {n!r}; the inputs are {', '.join(names)}")
     a, b = number(parts[0], f"--range {n} start"), number(parts[1], f"--range {n} stop")
     try:
-        k = int(parts[2])
+        k = int_arg(parts[2])
     except ValueError:
         raise InputError(f"--range {n}: STEPS must be a whole number, got {parts[2]!r}") from None
     if k < 1:
@@ -163,6 +184,77 @@ def check_suffix(path: str, allowed: Sequence[str], flag: str) -> None:
     parent = Path(path).parent
     if not parent.is_dir():
         raise InputError(f"{flag} {path!r}: the folder {str(parent)!r} does not exist")
+
+
+#: errno values of a full file system: no space, a quota, a file-size limit
+NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC), errno.EFBIG)
+
+
+class OutputFile:
+    """An output file claimed before the computation and written whole or not at all.
+
+    ``OutputFile(path, flag)`` checks at once that ``path`` can be written, by creating a temporary file
+    beside it (``.NAME.XXXXXX.SUFFIX``): a missing or unwritable folder, or a folder where the file should
+    be, is an InputError before anything is computed.  ``write(writer)`` calls ``writer(tmp)`` and renames
+    ``tmp`` over ``path`` (atomic, with the mode a new file gets): a full disk or any other write error
+    removes the temporary file and is one InputError saying ``path`` was not written (an older file there
+    is left as it was — never a truncated file passed off as complete).  Used as a context manager, an
+    exception before ``write`` removes the temporary file.
+
+    >>> import os, tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> with OutputFile(os.path.join(d, "a.csv"), "-o") as out:
+    ...     out.write(lambda p: Path(p).write_text("abc"))
+    3
+    >>> os.listdir(d)
+    ['a.csv']
+    >>> OutputFile(os.path.join(d, "no", "b.csv"), "-o")       # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    linkwork.errors.InputError: -o ...: cannot write there: No such file or directory
+    """
+
+    def __init__(self, path, flag: str):
+        self.path, self.flag = os.path.realpath(os.fspath(path)), flag
+        self.shown = os.fspath(path)
+        if os.path.isdir(self.path):
+            raise InputError(f"{flag} {self.shown!r} is a folder, not a file")
+        folder, name = os.path.split(self.path)
+        try:
+            fd, self.tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=Path(name).suffix, dir=folder)
+        except OSError as e:
+            raise InputError(f"{flag} {self.shown!r}: cannot write there: {e.strerror or e}") from None
+        os.close(fd)
+
+    def __enter__(self) -> "OutputFile":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.discard()
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing is left of an output not written)."""
+        if self.tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(self.tmp)
+            self.tmp = None
+
+    def write(self, writer: Callable[[str], object]):
+        """``writer(tmp)``, then the rename over the target; returns what ``writer`` returned."""
+        try:
+            result = writer(self.tmp)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o666 & ~umask)
+            os.replace(self.tmp, self.path)
+        except OSError as e:
+            self.discard()
+            why = "the disk is full (or a quota or file-size limit was reached)" if e.errno in NO_SPACE \
+                else (e.strerror or str(e))
+            raise InputError(f"{self.flag} {self.shown!r}: not written: {why}; no partial file was left "
+                             "(free some space or choose another place, and run again)") from None
+        self.tmp = None
+        return result
 
 
 def _csv_rows(path: str, names: Sequence[str], allow_t: bool):
@@ -225,7 +317,7 @@ def add_loop_options(p: argparse.ArgumentParser) -> None:
                    help="actuated joint values (rad or m), name=value or in the actuated order")
     p.add_argument("--guess", nargs="+", metavar="NAME=VALUE",
                    help="starting values of passive coordinates (selects the assembly mode; default: the file's home)")
-    p.add_argument("--mode", type=int, metavar="K", help="solve for assembly mode K as numbered by 'linkwork modes'")
+    p.add_argument("--mode", type=int_arg, metavar="K", help="solve for assembly mode K as numbered by 'linkwork modes'")
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees (rates in °/s, °/s²)")
 
 
@@ -253,6 +345,8 @@ def one_line(e: BaseException, warning: bool = False) -> str:
     msg = " ".join(str(e).split()) or type(e).__name__
     if warning or isinstance(e, (LinkworkError, OSError, ImportError)):   # ImportError: a missing optional extra
         return msg
+    if isinstance(e, MemoryError):                  # too large for this machine: say so, it is not a bug
+        return "out of memory" + (f" ({msg})" if str(e) else "") + "; try smaller inputs"
     return f"internal error ({type(e).__name__}: {msg}); rerun with --debug for a traceback"
 
 

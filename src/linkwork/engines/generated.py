@@ -34,7 +34,7 @@ import weakref
 import numpy as np
 
 from ..errors import InputError
-from ..kinematics import Kinematics
+from ..kinematics import Kinematics, flag_overflow
 from ..model import Model
 from .driver import CHUNK, batch_of, check_finite, contiguous_rows, joint_input, joint_inputs, positive_int, \
     require_numba, result_arrays, run_chunks, unflat
@@ -138,8 +138,8 @@ class CompiledKinematics:
 
         check_finite(model, run_chunks(N, chunk, threads, task), q, qd, qdd)
         if out is not None:
-            return out
-        return Kinematics(model, *[unflat(r, batch) for r in res])
+            return flag_overflow(out, "compiled kinematics")
+        return flag_overflow(Kinematics(model, *[unflat(r, batch) for r in res]), "compiled kinematics")
 
     def into(self, out: Kinematics, q, qd=None, qdd=None) -> Kinematics:
         """Overwrite ``out`` — an earlier result of this object with the same batch shape — and return it.
@@ -208,7 +208,7 @@ class CompiledKinematics:
             return None
         if chk != 0.0:
             check_finite(self.model, chk, q, qd, qdd)
-        return Kinematics(self.model, *views)
+        return flag_overflow(Kinematics(self.model, *views), "compiled kinematics")
 
     def _one(self, level: str):
         """The one-configuration entry of ``level``, compiled for float64 C arrays only (other types: TypeError)."""

@@ -45,7 +45,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..jacobians import frame_arg
-from ..kinematics import Kinematics
+from ..kinematics import Kinematics, flag_overflow
 from ..model import Model
 from .driver import CHUNK, batch_inputs, check_finite, contiguous_rows, positive_int, require_numba, result_arrays, \
     run_chunks, unflat
@@ -183,7 +183,7 @@ def generic_kinematics(model: Model, q, qd=None, qdd=None, *, jacobian_of=None, 
     if out is not None:
         out = _check_out(model, out, single)
     outs, J = _run(model, tables, batch, targets, chunk, threads, _flat_out(out, targets is not None))
-    kin = Kinematics(model, *[unflat(b, batch.shape) for b in outs])
+    kin = flag_overflow(Kinematics(model, *[unflat(b, batch.shape) for b in outs]), "generic_kinematics")
     if J is None:
         return kin
     J = unflat(J, batch.shape)

@@ -246,7 +246,11 @@ def resolve(params: Mapping[str, object]) -> dict[str, float]:
             if isinstance(raw, bool):
                 raise ExpressionError(f"parameter {n!r} must be a number or an expression, got {raw!r}")
             if isinstance(raw, (int, float)):
-                v = float(raw)
+                try:
+                    v = float(raw)
+                except OverflowError:          # an int beyond the float range (10**400)
+                    digits = int(raw.bit_length() * 0.30103)
+                    raise ExpressionError(f"parameter {n!r} (about 10^{digits}) is too large for a float") from None
                 if not math.isfinite(v):
                     raise ExpressionError(f"parameter {n!r} is not finite")
             elif isinstance(raw, str):

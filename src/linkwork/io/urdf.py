@@ -64,6 +64,7 @@ array([0., 1., 0.])
 
 from __future__ import annotations
 
+import math
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -74,7 +75,7 @@ import numpy as np
 from ..errors import ModelError
 from ..joints import JOINTS, URDF_JOINT_TYPES
 from .expressions import decimal, nonfinite_word
-from ..model import Model, ModelBuilder
+from ..model import Model, ModelBuilder, check_unit_axis
 
 __all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES"]
 
@@ -178,15 +179,15 @@ def _numbers(doc: _Doc, el, key: str, n: int, default, owner) -> np.ndarray:
     if text is None:
         return np.array(default, dtype=float)
     parts = text.split()
-    if any(nonfinite_word(t) for t in parts):
-        raise doc.error(el, f"attribute {key}={text!r} has non-finite values", owner)
     try:
         vals = [decimal(t) for t in parts]
     except ValueError:
         vals = None
+    if vals is None and any(nonfinite_word(t) for t in parts):
+        raise doc.error(el, f"attribute {key}={text!r} has non-finite values", owner)
     if vals is None or len(vals) != n:
         raise doc.error(el, f"attribute {key}={text!r} must be {n} numbers separated by spaces", owner)
-    if not all(np.isfinite(vals)):
+    if not all(math.isfinite(v) for v in vals):
         raise doc.error(el, f"attribute {key}={text!r} has non-finite values", owner)
     return np.array(vals, dtype=float)
 
@@ -385,10 +386,11 @@ def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str) 
             if ax_el is not None and ax_el.get("xyz") is None:
                 raise doc.error(ax_el, "<axis> needs its xyz attribute (three numbers)", el)
             axis = np.array([1.0, 0.0, 0.0]) if ax_el is None else _numbers(doc, ax_el, "xyz", 3, (1, 0, 0), el)
-            norm = float(np.linalg.norm(axis))
-            if norm < 1e-12:
-                raise doc.error(ax_el, f"joint axis {axis.tolist()} is zero; give a non-zero direction", el)
-            kw = dict(axis=axis / norm, q_name=j["name"], limits=_limits(doc, el, j["type"]))
+            try:
+                axis = check_unit_axis(axis, "axis")      # scaled before the norm (no overflow to "zero")
+            except ModelError:
+                raise doc.error(ax_el, f"joint axis {axis.tolist()} is zero; give a non-zero direction", el) from None
+            kw = dict(axis=axis, q_name=j["name"], limits=_limits(doc, el, j["type"]))
         try:
             b.add_body(link, j["parent"], jt, xyz=xyz, rpy=rpy, **kw)
         except ModelError as e:                            # e.g. a link named like an earlier one

@@ -413,7 +413,7 @@ class LoopModel:
             return np.array(guess.q_tree, dtype=float)
         if guess is None or isinstance(guess, Mapping):
             return self._guess_from_names(dict(self.mechanism.home) if guess is None else dict(guess))
-        g = np.asarray(guess, dtype=float)
+        g = _numbers(guess, "guess")
         nq = self.tree.nq
         if g.ndim == 0 or g.shape[-1] != nq:
             raise InputError(f"guess must have length {nq} (the tree coordinates {list(self.q_names)}), "
@@ -427,16 +427,20 @@ class LoopModel:
         vals = []
         for k, v in g.items():
             if k in self.q_names:
-                vals.append(([self.q_names.index(k)], v))
+                vals.append(([self.q_names.index(k)], _numbers(v, f"guess: value of {k!r}")))
             elif k in jn and jn[k] in self.tree_joints and jn[k].dof > 1:
-                vals.append(([self.q_names.index(c) for c in jn[k].coord_names], v))
+                vals.append(([self.q_names.index(c) for c in jn[k].coord_names], _numbers(v, f"guess: {k!r}")))
             elif k not in jn:            # (a cut joint is not a coordinate: ignored)
                 raise InputError(f"guess: unknown joint {k!r}; joints are {list(jn)}"
                                  + (f", driven distances {list(self.lengths)}" if self.lengths else ""))
         shapes = [np.shape(v) if len(c) == 1 else np.shape(v)[:-1] for c, v in vals]
-        out = np.zeros((np.broadcast_shapes(*shapes) if shapes else ()) + (self.tree.nq,))
+        try:
+            out = np.zeros((np.broadcast_shapes(*shapes) if shapes else ()) + (self.tree.nq,))
+        except ValueError:
+            raise InputError(f"guess: the values' shapes {shapes} do not broadcast to one batch") from None
         for cols, v in vals:
-            v = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(v)):
+                raise InputError("guess contains NaN or infinite values")
             if len(cols) > 1 and v.shape[-1:] != (len(cols),):
                 raise InputError(f"guess for a {len(cols)}-coordinate joint must have length {len(cols)}")
             out[..., cols if len(cols) > 1 else cols[0]] = v
@@ -513,8 +517,11 @@ def output_frame(lm: LoopModel) -> str | None:
 
 
 def _numbers(v, what: str) -> np.ndarray:
-    """v as a float array, or InputError naming ``what`` (a string, None, a complex number, …)."""
-    a = np.asarray(v)
+    """v as a float array, or InputError naming ``what`` (a string, None, a complex number, a ragged list, …)."""
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be real numbers in a regular array, got {v!r}"[:300]) from None
     if a.dtype.kind not in "biuf" and not (a.dtype == object and all(isinstance(x, (int, float, np.number))
                                                                        and not isinstance(x, complex) for x in a.flat)):
         raise InputError(f"{what} must be real numbers, got {v!r}"[:300])

@@ -64,9 +64,9 @@ array([[3.     , 0.     , 0.     ],
        [0.     , 3.     , 0.     ]])
 """
 
-from .plan import CHUNK_LOOP, CHUNK_TREE, FAST_MIN, RETRIES, Plan, make_plan
+from .plan import CHUNK_LOOP, CHUNK_TREE, FAST_MIN, MAX_CHUNKS, MAX_SAMPLES, RETRIES, Plan, make_plan
 from .run import execute, sweep
 from .store import FORMAT, FORMAT_VERSION, MANIFEST, SweepResult, load_sweep
 
 __all__ = ["sweep", "SweepResult", "load_sweep", "CHUNK_TREE", "CHUNK_LOOP", "FAST_MIN", "RETRIES",
-           "MANIFEST", "FORMAT", "FORMAT_VERSION", "Plan", "make_plan", "execute"]
+           "MAX_SAMPLES", "MAX_CHUNKS", "MANIFEST", "FORMAT", "FORMAT_VERSION", "Plan", "make_plan", "execute"]

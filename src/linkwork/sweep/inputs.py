@@ -144,6 +144,14 @@ def _rows(inputs, names: tuple, what: str) -> np.ndarray:
     return x
 
 
+def _refuse_masked(x, what: str) -> None:
+    """A masked array is refused, as by every engine (which values count is the caller's choice)."""
+    vals = x.values() if isinstance(x, Mapping) else (x,)
+    if any(isinstance(v, np.ma.MaskedArray) for v in vals):
+        raise InputError(f"{what}: a masked array: pass plain values (x.filled(value), or x.data to use the "
+                         "masked ones)")
+
+
 def parse_inputs(inputs, names: tuple, what: str = "inputs"):
     """(source: a :class:`Grid` or an (N, k) array, N, a description for the manifest).
 
@@ -151,6 +159,7 @@ def parse_inputs(inputs, names: tuple, what: str = "inputs"):
     >>> type(src).__name__, n, doc["kind"]
     ('Grid', 3, 'grid')
     """
+    _refuse_masked(inputs, what)
     if isinstance(inputs, Mapping):
         unknown = [n for n in inputs if n not in names]
         if unknown:
@@ -194,6 +203,7 @@ def parse_rates(r, names: tuple, N: int, what: str):
     """
     if r is None:
         return None
+    _refuse_masked(r, what)
     k = len(names)
     if isinstance(r, Mapping):
         x = _rate_mapping(r, names, N, what)

@@ -17,6 +17,7 @@ Dask task); each chunk is a :class:`Job`.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -31,9 +32,10 @@ from ..mobility import rank_mobility
 from ..model import Model
 from .fields import plan_fields
 from .inputs import Grid, parse_inputs, parse_rates
-from .store import MANIFEST, remove_sweep
+from .store import MANIFEST, field_bytes, remove_sweep
 
-__all__ = ["CHUNK_TREE", "CHUNK_LOOP", "RETRIES", "FAST_MIN", "ChunkPlan", "Job", "Plan", "make_plan"]
+__all__ = ["CHUNK_TREE", "CHUNK_LOOP", "RETRIES", "FAST_MIN", "MAX_SAMPLES", "MAX_CHUNKS", "ChunkPlan", "Job",
+           "Plan", "make_plan", "check_size"]
 
 #: default samples per chunk for a tree (≈ 45 MB of results per chunk for a 6-joint arm, every field)
 CHUNK_TREE = 32768
@@ -43,6 +45,10 @@ CHUNK_LOOP = 1024
 RETRIES = 3
 #: below this many samples ``engine="auto"`` uses NumPy (:data:`linkwork.engines.AUTO_MIN`; documented alias)
 FAST_MIN = AUTO_MIN
+#: the most samples one sweep takes (10¹⁰: a day at 10⁵ samples/s); more is refused before anything is made
+MAX_SAMPLES = 10**10
+#: the most chunks one sweep is cut into (the plan holds their ranges: ~100 bytes each)
+MAX_CHUNKS = 10**6
 
 
 @dataclass(frozen=True)
@@ -209,6 +215,38 @@ def check_scheduler(scheduler) -> None:
         raise InputError(f"scheduler {scheduler[:80]!r} is not 'local' or an address such as tcp://host:8786")
 
 
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def check_size(N: int, inputs_doc: dict, chunk: int | None = None, fields=(), in_memory: bool = False) -> None:
+    """InputError, before anything is allocated, for a sweep too big to plan or to hold: N >
+    :data:`MAX_SAMPLES`, more than :data:`MAX_CHUNKS` chunks of ``chunk``, or (``in_memory``: no out_dir)
+    results of more bytes than the machine's physical memory.
+
+    >>> check_size(10**12, {"kind": "grid", "grid": [{"steps": 10**6}, {"steps": 10**6}]})
+    Traceback (most recent call last):
+    ...
+    linkwork.errors.InputError: inputs: the grid 1000000 × 1000000 is 1,000,000,000,000 samples; a sweep takes at most 10,000,000,000 (linkwork.sweep.MAX_SAMPLES): split it into several sweeps
+    """
+    what = "inputs: " + (("the grid " + " × ".join(str(a["steps"]) for a in inputs_doc["grid"]) + " is ")
+                         if inputs_doc.get("kind") == "grid" else "")
+    if N > MAX_SAMPLES:
+        raise InputError(f"{what}{N:,} samples; a sweep takes at most {MAX_SAMPLES:,} "
+                         "(linkwork.sweep.MAX_SAMPLES): split it into several sweeps")
+    if chunk is not None and -(-N // chunk) > MAX_CHUNKS:
+        raise InputError(f"chunk={chunk} cuts {N:,} samples into {-(-N // chunk):,} chunks; a sweep has at most "
+                         f"{MAX_CHUNKS:,} (linkwork.sweep.MAX_CHUNKS): use chunk ≥ {-(-N // MAX_CHUNKS):,}")
+    need, ram = field_bytes(fields, N), _physical_memory()
+    if in_memory and ram is not None and need > ram:
+        raise InputError(f"{what}{N:,} samples, whose results ({len(fields)} fields) take {need:,} bytes, more "
+                         f"than this machine's memory ({ram:,} bytes); give out_dir to write them to disk "
+                         "(the CLI's --out-dir), or fewer samples or outputs")
+
+
 def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, chunk: int | None = None,
               scheduler=None, n_workers: int = 2, out_dir=None, guess=None, warm_start: bool = True,
               tol: float = 1e-12, max_iter: int = 60, engine: str = "auto", threads: int | None = None,
@@ -227,6 +265,7 @@ def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, c
     src, N, inputs_doc = parse_inputs(inputs, names)
     if N < 1:
         raise InputError("inputs: no samples (N = 0)")
+    check_size(N, inputs_doc)
     rd, rdd = parse_rates(qd, names, N, "qd"), parse_rates(qdd, names, N, "qdd")
     if rdd is not None and rd is None:
         raise InputError("qdd was given without qd; accelerations need the rates too")
@@ -241,6 +280,7 @@ def make_plan(system, inputs, *, qd=None, qdd=None, outputs=None, bodies=None, c
     if write not in ("client", "workers"):
         raise InputError(f"write must be 'client' or 'workers', got {write!r}")
     fields, sel, body_names = plan_fields(system, kind, outputs, bodies, rate_order, tree)
+    check_size(N, inputs_doc, chunk, fields, in_memory=out_dir is None)
     g = _guess_vector(lm, tree, guess) if kind == "loop" else None
     task = ChunkPlan(kind, fields, sel, engine, threads, names, rate_order, g, bool(warm_start), float(tol),
                      int(max_iter))

@@ -40,6 +40,7 @@ from ...errors import InputError, ModelError
 from ...joints import JOINTS, JointType, joint_type
 from ...loops import Mechanism
 from ...mechanisms.catalogue import shipped_mechanisms
+from ...so3 import safe_norm
 from ..urdf import load_urdf
 from .convert import mechanism_from_model
 from .lines import MechanismFileError
@@ -198,7 +199,7 @@ class FileReader(ValueReader):
                 given = [self.vector(path + ("axis",), jt["axis"])]
                 kw["axis"] = given[0]
         for a in given or ():
-            if float(np.linalg.norm(a)) < 1e-12:
+            if float(safe_norm(a)) < 1e-12:
                 raise self.err(path + ("axes" if "axes" in jt else "axis",),
                                f"joint axis {a.tolist()} is zero; give a non-zero direction")
         return given
@@ -253,7 +254,7 @@ class FileReader(ValueReader):
             if s.given_axes is not None:
                 j = m.joints[-1]
                 given = s.given_axes * (len(j.axes) // len(s.given_axes))     # one axis for all parts
-                keep = tuple(np.array(a) if abs(float(np.linalg.norm(a)) - 1.0) <= _UNIT_TOL else b
+                keep = tuple(np.array(a) if abs(float(safe_norm(a)) - 1.0) <= _UNIT_TOL else b
                              for a, b in zip(given, j.axes))
                 if any(a is not b for a, b in zip(keep, j.axes)):
                     m.joints[-1] = dataclasses.replace(j, axes=keep)
