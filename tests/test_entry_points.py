@@ -74,3 +74,21 @@ def test_masked_arrays_are_refused_by_sweeps_too():
         with pytest.raises(lw.InputError, match="masked array"):
             call()
     assert lw.sweep(ARM, m.filled(0.0), progress=False).n == 3
+
+
+def test_loop_entry_points_refuse_what_is_not_a_mechanism_or_a_solution():
+    import linkwork as lw
+    from linkwork.errors import InputError
+    from linkwork.loops.singularities import classify_singularity, rate_uncertainty
+    from linkwork.mechanisms.parallel import four_bar
+    m = four_bar(4.0, 1.0, 3.0, 3.5)
+    sol = lw.solve(m, {"theta2": 0.5})
+    for call, word in [(lambda: classify_singularity(None, sol.q_tree), "Mechanism"),
+                       (lambda: rate_uncertainty("m", sol.q_tree), "Mechanism"),
+                       (lambda: lw.mobility(None), "Mechanism"),
+                       (lambda: lw.loops.motion(None, {"theta2": 1.0}), "LoopSolution"),
+                       (lambda: lw.solve(m, {"theta2": np.ma.masked_array([0.5, 0.7], [False, True])}), "masked"),
+                       (lambda: lw.solve(m, {"theta2": np.array([0.5, 0.6])}, guess={"phi3": np.zeros(3)}),
+                        "does not broadcast")]:
+        with pytest.raises(InputError, match=word):
+            call()

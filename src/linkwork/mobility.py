@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InputError
 from .kinematics import kinematics
 from .loops.errors import MobilityWarning
 from .loops.mechanism import Mechanism, MechanismSpec
@@ -109,6 +110,8 @@ def mobility(mechanism, q=None, actuated=None, tol: float = 1e-8) -> MobilityRep
     (True, 1, 1, -2)
     """
     lm = mechanism.compile(actuated) if isinstance(mechanism, (Mechanism, MechanismSpec)) else mechanism
+    if not hasattr(lm, "mechanism") or not hasattr(lm, "phi_q"):
+        raise InputError(f"mobility: expected a Mechanism, got {type(mechanism).__name__}")
     mech = lm.mechanism
     N = len(mech.bodies)
     J = len(mech.joints)

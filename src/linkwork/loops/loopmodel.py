@@ -517,7 +517,10 @@ def output_frame(lm: LoopModel) -> str | None:
 
 
 def _numbers(v, what: str) -> np.ndarray:
-    """v as a float array, or InputError naming ``what`` (a string, None, a complex number, a ragged list, …)."""
+    """v as a float array, or InputError naming ``what`` (a string, None, a complex number, a ragged list,
+    a masked array — its hidden values would be used, as the engines refuse them too, …)."""
+    if isinstance(v, np.ma.MaskedArray):
+        raise InputError(f"{what}: masked arrays are not accepted (fill or drop the masked entries first)")
     try:
         a = np.asarray(v)
     except (TypeError, ValueError):

@@ -28,7 +28,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ..errors import SingularityError
+from ..errors import InputError, SingularityError
 from ..framemotion import FrameMotion
 from ..kinematics import Kinematics
 from ..points import point_kinematics
@@ -136,6 +136,8 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
     True
     """
     check_options("motion", tol=tol, near=near, rate_tol=rate_tol)
+    if not (hasattr(solution, "model") and hasattr(solution, "q_tree")):
+        raise InputError(f"motion needs a LoopSolution (from lw.solve), got {type(solution).__name__}")
     lm = solution.model
     q = solution.q_tree
     qa_d = lm.actuated_values(qd, "qd")

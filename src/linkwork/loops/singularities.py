@@ -27,6 +27,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import InputError
+from .loopmodel import LoopModel
 from .mechanism import Mechanism, MechanismSpec
 from .scaling import to_unit, unit_model
 
@@ -136,7 +138,7 @@ def classify_singularity(lm_or_mech, q, tol: float = 1e-8, output: Sequence[str]
     >>> bool(rep.direct), bool(rep.inverse)
     (True, False)
     """
-    lm = lm_or_mech.compile() if isinstance(lm_or_mech, (Mechanism, MechanismSpec)) else lm_or_mech
+    lm = _loop_model(lm_or_mech)
     out = output if output is not None else lm.mechanism.output_coords
     out_cols = list(lm.passive) if out is None else [lm.q_names.index(n) for n in out]
     internal = [c for c in lm.passive if c not in out_cols]
@@ -155,6 +157,14 @@ def classify_singularity(lm_or_mech, q, tol: float = 1e-8, output: Sequence[str]
     nz = min(Jp.shape[-2:])
     cond = se[..., nz - 1] / np.maximum(se[..., 0], 1e-300) if nz else np.full(Jp.shape[:-2], np.inf)
     return SingularityReport(rp < len(lm.passive), inverse, rp, ra, smin(sp_), smin(sa), cond)
+
+
+def _loop_model(lm_or_mech) -> LoopModel:
+    """A LoopModel as it is, a Mechanism compiled; InputError for anything else."""
+    lm = lm_or_mech.compile() if isinstance(lm_or_mech, (Mechanism, MechanismSpec)) else lm_or_mech
+    if not isinstance(lm, LoopModel):
+        raise InputError(f"expected a Mechanism or a compiled LoopModel, got {type(lm_or_mech).__name__}")
+    return lm
 
 
 def _lipschitz(um, qu, P, h: float = 1e-5) -> np.ndarray:
@@ -190,7 +200,7 @@ def rate_uncertainty(lm_or_mech, q, sigma_p=None, screen: float = RATE_SCREEN) -
     >>> [bool(rate_uncertainty(lm, solve(lm.mechanism, {"theta2": t}).q_tree) > RATE_TOL) for t in (2.0, np.pi)]
     [False, True]
     """
-    lm = lm_or_mech.compile() if isinstance(lm_or_mech, (Mechanism, MechanismSpec)) else lm_or_mech
+    lm = _loop_model(lm_or_mech)
     P = list(lm.passive)
     um, qu = unit_model(lm), to_unit(lm, np.asarray(q, dtype=float))
     batch, qu = qu.shape[:-1], qu.reshape(-1, qu.shape[-1])

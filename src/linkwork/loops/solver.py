@@ -337,7 +337,11 @@ def solve(mechanism, actuated: Mapping, guess=None, *, tol: float = 1e-12, max_i
     lm = resolve_actuated(mechanism, actuated)
     qa = lm.actuated_values(actuated, "actuated")
     g = lm.guess_vector(guess)
-    batch = np.broadcast_shapes(qa.shape[:-1], g.shape[:-1])
+    try:
+        batch = np.broadcast_shapes(qa.shape[:-1], g.shape[:-1])
+    except ValueError:
+        raise InputError(f"solve: the guess's batch shape {g.shape[:-1]} does not broadcast with the actuated "
+                         f"values' {qa.shape[:-1]}") from None
     q0 = np.array(np.broadcast_to(g, batch + (lm.tree.nq,)), dtype=float)
     q0[..., list(lm.actuated)] = np.broadcast_to(qa, batch + (len(lm.actuated),))
     q0, it0 = complete_guess(lm, q0, guess, tol, max_iter, fast)
