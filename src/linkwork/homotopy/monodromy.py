@@ -47,7 +47,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import ConvergenceError, InputError
-from .parameter import ParameterFamily, StartSet, track_parameters
+from .parameter import ParameterFamily, StartSet, track_parameters, wide_gamma
 from .system import PolySystem
 
 __all__ = ["MonodromyResult", "seed_point", "monodromy_solve", "start_set_by_monodromy"]
@@ -131,7 +131,8 @@ def _carry(family, sols, p_from, p_to, seed):
     paths failed (or were lost to a merge)."""
     if not len(sols):
         return sols, 0
-    [r] = track_parameters(family, StartSet(sols, p_from, np.zeros(3, np.int64)), p_to[None], seed=seed)
+    [r] = track_parameters(family, StartSet(sols, p_from, np.zeros(3, np.int64)), p_to[None], seed=seed,
+                           gamma=wide_gamma(seed))
     return r.solutions, len(sols) - len(r.solutions)
 
 

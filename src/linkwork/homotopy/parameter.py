@@ -11,13 +11,14 @@ user's parameters p_u the homotopy (Morgan & Sommese, *Coefficient-parameter pol
 is tracked from the start set at t = 1 to t = 0 (s(1) = 1, s(0) = 0).  First with γ = 1, the straight
 segment [p_u, p_g]: the discriminant is a complex hypersurface (real codimension 2), so for almost every
 p_g the segment misses it for t ∈ (0, 1] and every isolated solution of F(x; p_u) is the end of a path
-(Morgan & Sommese's theorem; HomotopyContinuation.jl's default).  Any other ``seed``
-(:func:`segment_gamma`: a retry, a monodromy edge) bends the segment into an arc, γ = e^{iθ} with θ
-uniform on the circle (the gamma trick): a different path between the same end points.  Arcs cost more —
-γ near −1 swings p(s) far out (s → ∞ as γ → −1 at t = ½): on the Stewart–Gough platform random γ took
-1.0–2.8× the steps of γ = 1 (seeds 0–5, 40 instances) — but monodromy needs their variety: with arcs
-only within ±45° its loops found 39 of the 40 Stewart postures before stopping (35 loops; 40 in 21
-loops with the whole circle).
+(Morgan & Sommese's theorem; HomotopyContinuation.jl's default).  A retry (``seed`` ≠ 0,
+:func:`segment_gamma`) bends the segment into an arc, γ = e^{iθ} with |θ| ≤ π/4 (the gamma trick): a
+different path between the same end points.  Wide arcs cost more and can fail — γ near −1 swings p(s) far
+out (s → ∞ as γ → −1 at t = ½): on the Stewart–Gough platform random γ on the whole circle took 1.0–2.8×
+the steps of γ = 1, and for the general 6R family (angles among its parameters: cos and sin of a far
+complex angle overflow) whole retries failed — but monodromy needs their variety, so its edges take γ on
+the whole circle (:func:`wide_gamma`; with arcs within ±45° its loops found 39 of the 40 Stewart postures
+before stopping, 35 loops; 40 in 21 loops with the whole circle).
 N paths instead of the total degree Π d_i (3-RPR: 6 instead of 256).  Tracking is projective (the
 degrees d of the generic system), with the predictor–corrector of :func:`~linkwork.homotopy.tracker.track`;
 H_t = F^h(X; ∂C/∂t), ∂C/∂t = (central difference of C along dp/dt) — only the predictor uses it.
@@ -62,7 +63,7 @@ from .tracker import projective_starts, projective_terms, random_patch, track
 
 __all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters", "structure_key",
            "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION",
-           "segment_gamma"]
+           "segment_gamma", "wide_gamma"]
 
 #: bump when the start-set file's layout or its construction changes (old files then do not match); 2: the
 #: tracker's step rules changed (sets built by older trackers could be incomplete: a 6R set held 10 of 32)
@@ -149,22 +150,34 @@ def _evaluator(family, d, patch, Pu, pg, w, gamma, squared):
 
 
 def segment_gamma(seed: int) -> complex:
-    """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform on
-    [0, 2π) (seeded): another path between the same end points (a retry, a monodromy edge).
+    """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform in
+    [−π/4, π/4] (seeded): another path between the same end points, for a retry.  (Monodromy edges take
+    γ on the whole circle: :func:`wide_gamma`.)
 
-    >>> segment_gamma(0), round(abs(segment_gamma(3)), 12), segment_gamma(3) == segment_gamma(3)
+    >>> segment_gamma(0), round(abs(segment_gamma(3)), 12), bool(abs(np.angle(segment_gamma(3))) <= np.pi / 4)
     (1.0, 1.0, True)
     """
     if seed == 0:
         return 1.0
+    return complex(np.exp(1j * (np.random.default_rng(seed + 104729).random() - 0.5) * np.pi / 2))
+
+
+def wide_gamma(seed: int) -> complex:
+    """γ = e^{iθ}, θ uniform on [0, 2π) (seeded): the monodromy edges' arcs, whose variety the loops need.
+
+    >>> round(abs(wide_gamma(5)), 12)
+    1.0
+    """
     return complex(np.exp(2j * np.pi * np.random.default_rng(seed + 104729).random()))
 
 
 def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-8,
                      residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
-                     merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000) -> list:
+                     merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000,
+                     gamma: complex | None = None) -> list:
     """One :class:`~linkwork.homotopy.HomotopyResult` per parameter set in ``P_user`` (B, k): the start
-    set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ (:func:`segment_gamma`),
+    set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ (:func:`segment_gamma`,
+    unless ``gamma`` is given),
     the patch and the squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`.  With
     ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
@@ -187,7 +200,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     w = np.where(w > 0, w, 1.0)
     B, S = len(Pu), len(start.solutions)
     patch = random_patch(n + 1, seed)
-    gamma = segment_gamma(seed)
+    gamma = segment_gamma(seed) if gamma is None else complex(gamma)
     X0 = np.tile(projective_starts(start.solutions, patch), (B, 1))
     if family.atoms is None:                                        # the NumPy reference loop
         ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)

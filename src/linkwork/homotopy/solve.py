@@ -37,9 +37,9 @@ from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, 
                       start_solutions, track_paths)
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
-           "summarise_paths", "summarise_batch", "end_points", "projective_singular"]
+           "summarise_paths", "summarise_batch", "end_points", "projective_singular", "with_retries", "RETRIES"]
 
-#: how often solve_polynomials solves a coefficient set again whose paths did not all end cleanly
+#: how often a coefficient set whose paths did not all end cleanly is solved again (with_retries)
 RETRIES = 4
 
 
@@ -347,19 +347,32 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
 
     endgame = endgame_runner(track, hom.evaluate, projective_starts(np.tile(starts, (B, 1)), tr.patch), group)
     x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, group, hom.evaluate, endgame)
-    out = [replace(r, counts=dict(r.counts, retries=0)) for r in summarise_batch(Fsq, Fn, (x, kind), opts, D, B)]
+    out = summarise_batch(Fsq, Fn, (x, kind), opts, D, B)
+
+    def again(bad, k):
+        r = solve_polynomials(PolySystem(F.exponents, F.coefficients[bad]), seed=seed + k, tol=tol,
+                              residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol,
+                              merge_tol=merge_tol, infinity_tol=infinity_tol, max_steps=max_steps,
+                              max_paths=max_paths, retries=0)
+        return r if isinstance(r, list) else [r]
+
+    out = with_retries(out, again, retries)
+    return out[0] if B == 1 else out
+
+
+def with_retries(results: list, again, retries: int = RETRIES) -> list:
+    """``results`` with ``counts["retries"]``: each result whose paths did not all end cleanly (a failure
+    or a jump) is replaced by ``again(indices, k)`` (the same instances solved with seed + k: another γ,
+    patch and squaring-up), k = 1 … ``retries``, where that run has fewer failures and jumps."""
+    out = [replace(r, counts=dict(r.counts, retries=0)) for r in results]
     for k in range(1, retries + 1):
-        bad = [b for b, r in enumerate(out) if not r.complete]
+        bad = [i for i, r in enumerate(out) if not r.complete]
         if not bad:
             break
-        again = solve_polynomials(PolySystem(F.exponents, F.coefficients[bad]), seed=seed + k, tol=tol,
-                                  residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol,
-                                  merge_tol=merge_tol, infinity_tol=infinity_tol, max_steps=max_steps,
-                                  max_paths=max_paths, retries=0)
-        for b, r in zip(bad, again if isinstance(again, list) else [again]):
-            if _flaws(r) < _flaws(out[b]):
-                out[b] = replace(r, counts=dict(r.counts, retries=k))
-    return out[0] if B == 1 else out
+        for i, r in zip(bad, again(bad, k)):
+            if _flaws(r) < _flaws(out[i]):
+                out[i] = replace(r, counts=dict(r.counts, retries=k))
+    return out
 
 
 def _flaws(r: HomotopyResult) -> int:

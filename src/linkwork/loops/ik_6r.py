@@ -52,22 +52,20 @@ from ..dh import from_dh
 from ..errors import ConvergenceError, InputError, ModelError
 from ..homotopy import ParameterFamily, StartSet, cached_start_set, monomial_form, track_parameters
 from ..homotopy.atoms import atom_coefficients, atom_form
-from ..homotopy.certify import alpha_test
 from ..homotopy.monodromy import start_set_by_monodromy
 from ..homotopy.parameter import save_start_set, start_set_path, structure_key
-from ..homotopy.solve import square_up_coefficients
+from ..homotopy.certify import alpha_test
+from ..homotopy.solve import square_up_coefficients, with_retries
 from ..homotopy.system import PolySystem
 from ..kinematics import kinematics
 from ..model import Model
 from ..so3 import R_to_rpy, rpy_to_R
 
 __all__ = ["SixRFamily", "general_6r_family", "DHArm", "dh_of_arm", "family_parameters", "general_6r_start_set",
-           "SixRSolutions", "general_6r_ik", "STABLE_LOOPS", "FRESH", "RETRIES", "GENERIC_COUNT"]
+           "SixRSolutions", "general_6r_ik", "STABLE_LOOPS", "FRESH", "GENERIC_COUNT"]
 
 #: monodromy stops after this many loops in a row, then FRESH fresh points, found nothing new
 STABLE_LOOPS, FRESH = 10, 5
-#: how often an instance whose paths did not all end cleanly is tracked again (another γ arc and patch)
-RETRIES = 4
 #: the generic number of complex solutions of the 6R inverse kinematics (Lee & Liang 1988)
 GENERIC_COUNT = 16
 
@@ -356,23 +354,11 @@ class SixRSolutions:
     report: dict
 
 
-def _unclean(r) -> int:
-    return r.counts["failed"] + r.counts["path_jumps"]
-
-
 def _track(fam: SixRFamily, st: StartSet, P: np.ndarray, seed: int) -> list:
-    """The parameter homotopy to every row of P (K, 20), instances not complete tracked again up to RETRIES
-    times with seeds seed + k (another γ arc and patch); ``counts["retries"]`` says how often."""
-    results = list(track_parameters(fam.family, st, P, seed=seed))
-    tries = [0] * len(results)
-    for k in range(1, RETRIES + 1):
-        bad = [i for i, r in enumerate(results) if not r.complete]
-        if not bad:
-            break
-        for i, r in zip(bad, track_parameters(fam.family, st, P[bad], seed=seed + k)):
-            if _unclean(r) < _unclean(results[i]):
-                results[i], tries[i] = r, k
-    return list(zip(results, tries))
+    """The HomotopyResult per row of P (K, 20): the parameter homotopy, instances not complete tracked again
+    with seeds seed + k (another γ arc and patch; :func:`~linkwork.homotopy.solve.with_retries`)."""
+    return with_retries(track_parameters(fam.family, st, P, seed=seed),
+                        lambda bad, k: track_parameters(fam.family, st, P[bad], seed=seed + k))
 
 
 def general_6r_ik(model: Model, frame: str, R_WG, p_WG, L: float, *, seed: int = 0) -> list:
@@ -398,15 +384,15 @@ def general_6r_ik(model: Model, frame: str, R_WG, p_WG, L: float, *, seed: int =
     info = dict(method="monodromy", classes="configuration", solutions=int(len(st.solutions)),
                 loops=int(st.counts[1]), paths=int(st.counts[2]), source=st.source, family="general_6r")
     out = []
-    for r, tries in _track(fam, st, P, seed):
+    for r in _track(fam, st, P, seed):
         theta = -1j * np.log(r.solutions[:, 0::2] + 1j * r.solutions[:, 1::2]) if len(r.solutions) else \
             np.zeros((0, 6), complex)
         theta[r.real] = np.arctan2(r.solutions[r.real, 1::2].real, r.solutions[r.real, 0::2].real)
         q = np.zeros((len(theta), model.nq), complex)
         q[:, list(arm.q_columns)] = theta - arm.offset
         q[r.real] = np.pi - np.mod(np.pi - q[r.real].real, 2 * np.pi)
-        cert, apart = _certify(fam, P[len(out)], r, seed + tries)
-        report = dict(r.counts, retries=tries, complete=bool(r.complete), method="general_6r", start_set=info,
+        cert, apart = _certify(fam, P[len(out)], r, seed + r.counts["retries"])
+        report = dict(r.counts, complete=bool(r.complete), method="general_6r", start_set=info,
                       certified=int(cert[r.real].sum()), certified_all=int(cert.sum()), separated=apart)
         out.append(SixRSolutions(q, np.asarray(r.real, bool), cert, report))
     return out

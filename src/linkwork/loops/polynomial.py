@@ -34,7 +34,7 @@ are one pose.  ``to_q`` maps the solution back to the tree's x-y-z angles.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Mapping
 
@@ -43,6 +43,7 @@ import sympy
 
 from ..errors import ConvergenceError, InputError, ModelError
 from ..homotopy import PolySystem, monomial_form, solve_polynomials
+from ..homotopy.solve import with_retries
 from ..homotopy.atoms import atom_form
 from ..homotopy.parameter import (ParameterFamily, build_start_set, cached_start_set, start_set_path, structure_key,
                                  track_parameters)
@@ -447,7 +448,8 @@ def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_pat
     tree coordinates (r, nq) of its real solutions; all K × S paths tracked in one batch.  With a
     monodromy start set (``classes="output"``) there is one path per output pose, so the results list
     one solution per pose.  An instance whose paths did not all end cleanly (a failure or a jump) is
-    tracked again with another γ and patch, up to RETRIES times; ``counts["retries"]`` says how often."""
+    tracked again with another γ and patch (:func:`~linkwork.homotopy.solve.with_retries`, up to
+    ``homotopy.solve.RETRIES`` times); ``counts["retries"]`` says how often."""
     if isinstance(values, Mapping):
         values = ps.loop_model.actuated_values(values, "actuated")
     V = np.atleast_2d(np.asarray(values, dtype=float))
@@ -455,19 +457,10 @@ def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_pat
         raise InputError(f"homotopy_solve_batch: finite values (K, {len(ps.parameters)}) needed, got {np.shape(values)}")
     st = start_set(ps, max_paths=max_paths, classes=classes)
     fam = parameter_family(ps)
-    results = [replace(r, counts=dict(r.counts, retries=0)) for r in track_parameters(fam, st, V, seed=seed)]
-    for k in range(1, RETRIES + 1):             # a path that failed is re-tracked with a new γ and patch
-        bad = [i for i, r in enumerate(results) if not r.complete]
-        if not bad:
-            break
-        for i, r in zip(bad, track_parameters(fam, st, V[bad], seed=seed + k)):
-            if r.counts["failed"] + r.counts["path_jumps"] < results[i].counts["failed"] + results[i].counts["path_jumps"]:
-                results[i] = replace(r, counts=dict(r.counts, retries=k))
+    results = with_retries(track_parameters(fam, st, V, seed=seed),
+                           lambda bad, k: track_parameters(fam, st, V[bad], seed=seed + k))
     return results, [ps.to_q(r.solutions[r.real], v) for r, v in zip(results, V)]
 
-
-#: how often homotopy_solve_batch re-tracks an instance whose paths did not all end cleanly
-RETRIES = 4
 
 
 class HomotopyModes(list):
