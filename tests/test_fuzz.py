@@ -180,17 +180,23 @@ def mutated_mechanism(draw):
 def damaged_text(draw):
     """A shipped file's text with bytes flipped, cut, or pasted."""
     text = draw(st.sampled_from(sorted(shipped_mechanism_texts().values()))).encode()
-    b = bytearray(text)
-    for _ in range(draw(st.integers(1, 6))):
+    return damage(draw, text, 6, 40, st.binary(max_size=8) | st.sampled_from(
+        [b"[", b"]]", b'"', b"=", b"\n[[joint]]\n", b" = [" * 3, b"\\u0000", b"\xff"]))
+
+
+def damage(draw, data: bytes, rounds: int, longest_cut: int, pastes) -> bytes:
+    """``data`` with up to ``rounds`` bytes flipped, runs of up to ``longest_cut`` bytes cut, or ``pastes``
+    inserted, at drawn places."""
+    b = bytearray(data)
+    for _ in range(draw(st.integers(1, rounds))):
         i = draw(st.integers(0, len(b)))
         op = draw(st.sampled_from(["flip", "cut", "paste"]))
         if op == "flip" and i < len(b):
             b[i] = draw(st.integers(0, 255))
         elif op == "cut":
-            del b[i:i + draw(st.integers(1, 40))]
+            del b[i:i + draw(st.integers(1, longest_cut))]
         else:
-            b[i:i] = draw(st.binary(max_size=8) | st.sampled_from([b"[", b"]]", b'"', b"=", b"\n[[joint]]\n",
-                                                                  b" = [" * 3, b"\\u0000", b"\xff"]))
+            b[i:i] = draw(pastes)
     return bytes(b)
 
 
@@ -414,19 +420,10 @@ VALID_URDF = ('<?xml version="1.0"?>\n<robot name="arm"><link name="base"/><link
 
 @st.composite
 def damaged_urdf(draw):
-    b = bytearray(VALID_URDF.encode())
-    for _ in range(draw(st.integers(1, 5))):
-        i = draw(st.integers(0, len(b)))
-        op = draw(st.sampled_from(["flip", "cut", "paste"]))
-        if op == "flip" and i < len(b):
-            b[i] = draw(st.integers(0, 255))
-        elif op == "cut":
-            del b[i:i + draw(st.integers(1, 30))]
-        else:
-            b[i:i] = draw(st.binary(max_size=6) | st.sampled_from(
-                [b"<!DOCTYPE r [<!ENTITY e 'x'>]>", b"&e;", b"<link/>", b'<xacro:macro name="m"/>', b"\x00",
-                 b'<?xml version="1.0" encoding="klingon"?>', b"\xef\xbb\xbf", b"</robot>"]))
-    return bytes(b) if draw(st.booleans()) else bytes(b).decode("utf-8", "replace")
+    b = damage(draw, VALID_URDF.encode(), 5, 30, st.binary(max_size=6) | st.sampled_from(
+        [b"<!DOCTYPE r [<!ENTITY e 'x'>]>", b"&e;", b"<link/>", b'<xacro:macro name="m"/>', b"\x00",
+         b'<?xml version="1.0" encoding="klingon"?>', b"\xef\xbb\xbf", b"</robot>"]))
+    return b if draw(st.booleans()) else b.decode("utf-8", "replace")
 
 
 def check_urdf(doc):
