@@ -214,7 +214,6 @@ def test_parameter_homotopy_of_a_random_dense_family_equals_total_degree():
 
 
 def test_start_set_cache_round_trip_tamper_and_no_pickle(tmp_path, monkeypatch):
-    import time
     import warnings
     from linkwork.homotopy import parameter as hp
     monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
@@ -230,10 +229,8 @@ def test_start_set_cache_round_trip_tamper_and_no_pickle(tmp_path, monkeypatch):
     assert a.source == "built" and path.exists() and path.parent == tmp_path / "homotopy"
     with warnings.catch_warnings():
         warnings.simplefilter("error")                       # a valid file loads without a warning
-        t0 = time.perf_counter()
         b = hp.cached_start_set(key, 2, build)
-        load_s = time.perf_counter() - t0
-    assert b.source == "disk" and len(builds) == 1 and load_s < 0.5
+    assert b.source == "disk" and len(builds) == 1          # loaded, not built again
     assert np.array_equal(a.solutions, b.solutions) and np.array_equal(a.p_generic, b.p_generic)
     with np.load(path, allow_pickle=False) as z:             # arrays only: readable without pickle
         assert all(z[f].dtype != object for f in z.files)

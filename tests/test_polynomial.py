@@ -245,21 +245,16 @@ def _solve_matches(m, lm, values, q):
 
 @pytest.mark.slow
 def test_four_bar_batch_by_parameter_homotopy(tmp_path, monkeypatch):
-    import time
     from linkwork.loops.polynomial import homotopy_solve_batch, start_set
     monkeypatch.setenv("LINKWORK_CACHE_DIR", str(tmp_path))
     d, a, b, c = 4.0, 1.0, 3.0, 3.5
     m = four_bar(d, a, b, c)
     lm = m.compile()
     ps = polynomial_system(lm)
-    t0 = time.perf_counter()
     st = start_set(ps)
-    t_build = time.perf_counter() - t0
     assert st.source == "built" and st.counts.tolist() == [2, 2, 4]      # 2 generic, stable over two γ
-    t0 = time.perf_counter()
     st2 = start_set(ps)
-    t_load = time.perf_counter() - t0
-    assert st2.source == "disk" and t_load < t_build and np.array_equal(st.solutions, st2.solutions)
+    assert st2.source == "disk" and np.array_equal(st.solutions, st2.solutions)
     theta2 = np.random.default_rng(5).uniform(-np.pi, np.pi, (20, 1))
     results, qs = homotopy_solve_batch(ps, theta2)
     for t2, r, q in zip(theta2[:, 0], results, qs):
