@@ -7,8 +7,8 @@ argument or model element at fault.
 
 from __future__ import annotations
 
-__all__ = ["LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError", "LinkworkWarning",
-           "NonFiniteWarning"]
+__all__ = ["LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError", "WorkerLostError",
+           "LinkworkWarning", "NonFiniteWarning"]
 
 
 class LinkworkError(Exception):
@@ -29,6 +29,10 @@ class ConvergenceError(LinkworkError, RuntimeError):
 
 class SingularityError(LinkworkError, RuntimeError):
     """A configuration is singular for the requested operation."""
+
+
+class WorkerLostError(LinkworkError, RuntimeError):
+    """The workers running a computation (a sweep's Dask workers) were lost; the message says what was kept."""
 
 
 class LinkworkWarning(UserWarning):

@@ -1,6 +1,10 @@
 """The commands ``plot`` and ``animate``: a picture of one configuration (:func:`linkwork.plot.draw`), an
 animation along a trajectory (:func:`linkwork.plot.animate`; closed loops followed by :func:`linkwork.follow`).
 
+Both claim their ``-o`` file before computing anything (:class:`~linkwork.cli.common.OutputFile`: an
+unwritable place or a folder is one error at once) and write it whole or not at all (a temporary file
+beside it, renamed when complete).
+
 >>> import argparse
 >>> p = argparse.ArgumentParser(); configure_animate(p)
 >>> p.parse_args(["four_bar", "--trajectory", "t.csv", "-o", "a.gif"]).fps is None
@@ -10,7 +14,6 @@ True
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 
@@ -18,7 +21,7 @@ from .. import plot
 from ..errors import InputError
 from ..kinematics import kinematics
 from ..loops import follow, solve
-from .common import check_suffix, int_arg, print_text, read_csv, values
+from .common import OutputFile, check_suffix, int_arg, print_text, read_csv, values
 from .loaded import actuated_values, guess, load
 
 __all__ = ["configure_plot", "run_plot", "configure_animate", "run_animate"]
@@ -60,11 +63,12 @@ def _configuration(ctx, args):
 
 def run_plot(args: argparse.Namespace) -> int:
     check_suffix(args.output, ("png", "svg", "pdf"), "-o")
-    ctx = load(args.file)
-    kin = _configuration(ctx, args)
-    fig = plot.draw(kin, frames=args.frames, labels=not args.no_labels,
-                    title=args.title if args.title is not None else ctx.name, loops=ctx.lm)
-    plot.save(fig, args.output)
+    with OutputFile(args.output, "-o") as out:                # claimed before anything is computed
+        ctx = load(args.file)
+        kin = _configuration(ctx, args)
+        fig = plot.draw(kin, frames=args.frames, labels=not args.no_labels,
+                        title=args.title if args.title is not None else ctx.name, loops=ctx.lm)
+        out.write(lambda path: plot.save(fig, path))
     what = []
     if ctx.cut_joints:
         what.append(f"{len(ctx.cut_joints)} cut joint(s)")
@@ -119,15 +123,17 @@ def _fps(args, t) -> float:
 
 def run_animate(args: argparse.Namespace) -> int:
     check_suffix(args.output, ("gif",), "-o")
-    ctx = load(args.file)
-    cols, t = read_csv(args.trajectory, ctx.input_names(), ctx.input_kinds, args.deg)
-    T = len(next(iter(cols.values())))
-    if T < 2:
-        raise InputError(f"{args.trajectory}: an animation needs at least 2 rows, got {T}")
-    kin, done = _trajectory(ctx, args, cols, T)
-    fps = _fps(args, t)
-    plot.animate(kin, args.output, fps=int(round(fps)), frames=args.frames,
-                 title=args.title if args.title is not None else ctx.name, loops=ctx.lm)
+    with OutputFile(args.output, "-o") as out:                # claimed before anything is computed
+        ctx = load(args.file)
+        cols, t = read_csv(args.trajectory, ctx.input_names(), ctx.input_kinds, args.deg)
+        T = len(next(iter(cols.values())))
+        if T < 2:
+            raise InputError(f"{args.trajectory}: an animation needs at least 2 rows, got {T}")
+        kin, done = _trajectory(ctx, args, cols, T)
+        fps = _fps(args, t)
+        out.write(lambda path: plot.animate(kin, path, fps=int(round(fps)), frames=args.frames,
+                                            title=args.title if args.title is not None else ctx.name,
+                                            loops=ctx.lm))
     print_text(f"wrote {args.output}: {done} frames at {int(round(fps))} frames/s"
                + ("" if done == T else f" (the path was followed for {done} of {T} rows)") + "\n")
     return 0

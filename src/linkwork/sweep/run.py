@@ -17,6 +17,7 @@ distributed result equals the in-process one bit for bit.  :func:`sweep` is
 
 from __future__ import annotations
 
+import contextlib
 import copyreg
 import hashlib
 import io
@@ -24,6 +25,7 @@ import json
 import logging
 import pickle
 import re
+import signal
 import threading
 import time
 import types
@@ -36,7 +38,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import loops
-from ..errors import InputError
+from ..errors import InputError, WorkerLostError
 from ..loops import LoopWarning
 from ..report import Progress
 from .chunk import KIN_ARRAYS, ChunkOut, run_chunk
@@ -46,7 +48,7 @@ from .inputs import Grid
 from .store import (JOURNAL, MANIFEST, SweepResult, load_sweep, manifest, preallocate, record_chunk, remove_sweep,
                     write_chunk, write_json, written_chunks)
 
-__all__ = ["sweep", "execute", "dumps", "remote_chunk", "DIST_HINT"]
+__all__ = ["sweep", "execute", "dumps", "remote_chunk", "sigint_held", "DIST_HINT"]
 
 DIST_HINT = ("linkwork.sweep on a cluster needs Dask's distributed scheduler, which is not installed: "
              "`pip install 'linkwork[dist]'` (or `pip install 'dask[distributed]'`); "
@@ -124,6 +126,64 @@ CONNECT_TIMEOUT_S = 10
 
 
 @contextmanager
+def sigint_held():
+    """Hold Ctrl-C back for the block: the SIGINTs that arrive in it are delivered, once, to the handler that was
+    there (KeyboardInterrupt by default) when the block ends.  Dask's start-up and shutdown of a local cluster are
+    not interruptible — a KeyboardInterrupt inside them leaves a half-made cluster that Python's exit then fails
+    to close, with a traceback — and take seconds at most (Dask's own time-outs).  Outside the main thread
+    (where Python runs no signal handlers) nothing is held.
+
+    >>> with sigint_held():
+    ...     pass
+    """
+    old = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or old is None:
+        yield
+        return
+    got: list = []
+
+    def held(signum, frame):
+        got.append(signum)
+
+    signal.signal(signal.SIGINT, held)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if got:
+        if old is signal.default_int_handler or old == signal.SIG_DFL:
+            raise KeyboardInterrupt
+        if callable(old):
+            old(signal.SIGINT, None)
+
+
+@contextmanager
+def _local_cluster(dist, n_workers: int):
+    """A client of a LocalCluster started here and closed after, with Ctrl-C held while it starts and stops
+    (:func:`sigint_held`; one pressed during the start-up interrupts as soon as the cluster is up, and it is
+    closed cleanly on the way out)."""
+    # its logs are silenced (a task's error reaches the caller as the exception; the shutdown can log a
+    # harmless heartbeat race); no dashboard, and the scheduler's HTTP server on a free port (not Dask's
+    # 8787, which the user's own cluster may hold: Dask would warn, and leave a socket unclosed)
+    cluster = client = None
+    try:
+        with sigint_held():      # a Ctrl-C held here is raised at the end of the block, inside the try
+            cluster = dist.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, silence_logs=logging.CRITICAL,
+                                        scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+            client = dist.Client(cluster, set_as_default=False)
+        yield client
+    finally:
+        with sigint_held():
+            try:
+                if client is not None:
+                    client.close()
+            finally:
+                if cluster is not None:
+                    cluster.close()
+
+
+@contextmanager
 def _client(scheduler, n_workers: int):
     """(client or None, a description): in-process, a local cluster (closed after), or the caller's scheduler."""
     if scheduler is None:
@@ -134,11 +194,7 @@ def _client(scheduler, n_workers: int):
         yield scheduler, f"the Dask scheduler at {getattr(scheduler.scheduler, 'address', '?')}"
         return
     if isinstance(scheduler, str) and scheduler == "local":
-        # its logs are silenced (a task's error reaches the caller as the exception; the shutdown
-        # can log a harmless heartbeat race)
-        with dist.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.CRITICAL) as cluster, \
-                dist.Client(cluster, set_as_default=False) as client:
+        with _local_cluster(dist, n_workers) as client:
             yield client, f"a local Dask cluster of {n_workers} worker process{'es' if n_workers > 1 else ''}"
         return
     if isinstance(scheduler, str):
@@ -178,10 +234,18 @@ def _run_dask(client, plan: Plan, consume, skip=()) -> None:
         live.add(f)
         return f
 
+    lost = _lost_types(dist)
     try:
         ac = dist.as_completed([f for f in (submit() for _ in range(window)) if f is not None], loop=client.loop)
         for f in ac:
-            out = f.result()
+            try:
+                out = f.result()
+            except lost as e:
+                raise WorkerLostError(_lost(plan, f.key, e)) from e
+            except OSError as e:                             # raised on the worker
+                if plan.write != "workers":
+                    raise
+                raise _worker_io(plan, f.key, e) from e
             live.discard(f)
             f.release()
             consume(out)
@@ -189,9 +253,46 @@ def _run_dask(client, plan: Plan, consume, skip=()) -> None:
             if more is not None:
                 ac.add(more)
     finally:
-        if live:
-            client.cancel(list(live))
-        sys_future.release()
+        with contextlib.suppress(*lost):                     # (a client whose scheduler is gone cannot cancel)
+            if live:
+                client.cancel(list(live))
+            sys_future.release()
+
+
+def _lost_types(dist) -> tuple:
+    """The exceptions of a task whose worker was lost, with the inputs only it held: cancelled ("already
+    forgotten": the scattered system died with every worker that had it), KilledWorker (the task's workers
+    died, e.g. out of memory), a closed connection to the scheduler."""
+    from concurrent.futures import CancelledError
+
+    from distributed.comm.core import CommClosedError
+    return (CancelledError, dist.KilledWorker, CommClosedError, dist.client.ClosedClientError)
+
+
+def _kept(plan: Plan) -> str:
+    """What an interrupted Dask sweep keeps, and how to finish it."""
+    if plan.out_dir is None:
+        return "nothing was kept (no out_dir); run the sweep again"
+    k = len(written_chunks(plan.out_dir, plan.chunks))
+    return (f"the sweep's journal keeps the {k} of {len(plan.chunks)} chunks written in {str(plan.out_dir)!r}: "
+            "finish it with sweep(..., out_dir=, resume=True) (linkwork sweep … --resume)")
+
+
+def _chunk_of(key) -> str:
+    return str(key).rsplit("-", 1)[-1]
+
+
+def _lost(plan: Plan, key, e: BaseException) -> str:
+    """The one line of a sweep whose Dask workers were lost."""
+    why = " ".join(str(e).split())[:200] or "no message"
+    return f"the Dask workers were lost ({type(e).__name__} on chunk {_chunk_of(key)}: {why}); {_kept(plan)}"
+
+
+def _worker_io(plan: Plan, key, e: OSError) -> InputError:
+    """The one error of a worker that could not write its chunk into the out_dir (write="workers")."""
+    why = " ".join(f"{type(e).__name__}: {e}".split())[:300]
+    return InputError(f"a Dask worker could not write chunk {_chunk_of(key)} into out_dir {str(plan.out_dir)!r} "
+                      f"({why}); {_kept(plan)}")
 
 
 # ----------------------------------------------------------------------------- progress, gathering, warnings

@@ -6,6 +6,9 @@ never a memory map, so a full disk is an error here, not a SIGBUS), described by
 ``manifest.json`` (:func:`manifest`; written with ``"complete": false`` first and ``true`` at
 the end); each chunk written is appended to the journal :data:`JOURNAL` (:func:`record_chunk`,
 :func:`written_chunks`: what a resumed sweep skips); :func:`load_sweep` memory-maps them back.
+Everything the journal and the manifest say is durable first: a chunk's rows are fsynced in every file
+before its journal line is written, the line is fsynced before the chunk is reported, and the manifest
+is fsynced, renamed into place and its directory fsynced (:func:`write_json`, :func:`sync_dir`).
 The format is docs/sweep.md's.
 
 >>> manifest_text({"format": FORMAT, "n": 3, "chunks": [{"index": 0, "start": 0, "stop": 3}]}).splitlines()[2]
@@ -32,7 +35,7 @@ from .fields import file_names
 
 __all__ = ["SweepResult", "load_sweep", "remove_sweep", "MANIFEST", "JOURNAL", "FORMAT", "FORMAT_VERSION",
            "preallocate", "write_chunk", "write_rows", "record_chunk", "written_chunks", "field_bytes", "no_space",
-           "manifest", "manifest_text", "write_json"]
+           "manifest", "manifest_text", "write_json", "sync_dir"]
 
 #: the name of the manifest in an ``out_dir``, and its format tag
 MANIFEST = "manifest.json"
@@ -204,6 +207,22 @@ def no_space(d: Path, what: str, need: int) -> InputError:
                       "free some space (or choose another out_dir) and resume with resume=True (--resume)")
 
 
+def sync_dir(d: Path) -> None:
+    """``os.fsync`` of the directory ``d``, so that a name created, renamed or removed in it survives a power
+    loss (file systems that cannot sync a directory are left as they are)."""
+    try:
+        fd = os.open(d, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError as e:
+        if e.errno not in (errno.EINVAL, errno.ENOTSUP, errno.EBADF):
+            raise
+    finally:
+        os.close(fd)
+
+
 def _allocate(fh, size: int) -> None:
     """Give the open file ``size`` bytes of real blocks (os.posix_fallocate), so a full disk shows here,
     as ENOSPC, and never later as SIGBUS; where the file system cannot, the file is only extended (the
@@ -243,6 +262,8 @@ def preallocate(d: Path, fields, n: int) -> None:
                 np.lib.format.write_array_header_1_0(fh, {"descr": np.lib.format.dtype_to_descr(dt),
                                                           "fortran_order": False, "shape": (n, *f.shape)})
                 _allocate(fh, fh.tell() + n * math.prod(f.shape) * dt.itemsize)
+                os.fsync(fh.fileno())
+        sync_dir(d)
     except OSError as e:
         for path in made:
             path.unlink(missing_ok=True)
@@ -263,7 +284,8 @@ def _data_offset(fh, path: Path):
 
 def write_rows(path: Path, lo: int, v) -> None:
     """Write rows lo, lo + 1, … of the ``.npy`` file ``path`` with ordinary file writes (no memory map:
-    a full disk is an OSError here, not a SIGBUS)."""
+    a full disk is an OSError here, not a SIGBUS), then ``os.fsync`` them: they are on the disk before the
+    journal line that says so (:func:`record_chunk`)."""
     with open(path, "r+b", buffering=0) as fh:
         offset, shape, dtype = _data_offset(fh, path)
         a = np.ascontiguousarray(v, dtype=dtype)
@@ -276,6 +298,7 @@ def write_rows(path: Path, lo: int, v) -> None:
             if not k:
                 raise OSError(errno.ENOSPC, "short write", str(path))
             buf = buf[k:]
+        os.fsync(fh.fileno())
 
 
 def write_chunk(d: Path, fields, lo: int, hi: int, values: Mapping) -> None:
@@ -294,14 +317,22 @@ def write_chunk(d: Path, fields, lo: int, hi: int, values: Mapping) -> None:
 # ----------------------------------------------------------------------------- the journal of written chunks
 def record_chunk(d: Path, index: int, lo: int, hi: int, n_failed: int) -> None:
     """Append one line {"index", "start", "stop", "n_failed"} to ``d``/:data:`JOURNAL` — after the
-    chunk's rows are in every file, so a chunk listed there is written."""
+    chunk's rows are in every file (and fsynced there, :func:`write_rows`), so a chunk listed there is
+    written; the line is fsynced before this returns (the chunk is reported written after), and the
+    directory too when the journal is new."""
     line = json.dumps({"index": int(index), "start": int(lo), "stop": int(hi), "n_failed": int(n_failed)}) + "\n"
     try:
+        new = not (d / JOURNAL).exists()
         fd = os.open(d / JOURNAL, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
-            os.write(fd, line.encode("ascii"))
+            data = line.encode("ascii")
+            if os.write(fd, data) != len(data):
+                raise OSError(errno.ENOSPC, "short write", str(d / JOURNAL))
+            os.fsync(fd)
         finally:
             os.close(fd)
+        if new:
+            sync_dir(d)
     except OSError as e:
         if e.errno in NO_SPACE:
             raise no_space(d, f"the record of chunk {index}", len(line)) from None
@@ -365,7 +396,12 @@ def manifest_text(doc: dict) -> str:
 
 
 def write_json(path: Path, doc: dict) -> None:
-    """Write ``doc`` (:func:`manifest_text`) to ``path`` atomically (a temporary file, then renamed)."""
+    """Write ``doc`` (:func:`manifest_text`) to ``path`` atomically and durably: a temporary file, fsynced,
+    renamed over ``path``, then the directory fsynced (the new name survives a power loss)."""
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(manifest_text(doc), encoding="utf-8")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(manifest_text(doc))
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
+    sync_dir(path.parent)
