@@ -168,6 +168,7 @@ def _eta(th, l, a):
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_symbolic_loop_equations_are_the_slides_eta():
     a, b = sp.symbols("a b", positive=True)
     Phi, q = constraint_equations(three_rps_ss(a, b))

@@ -14,9 +14,10 @@ from linkwork.errors import InputError
 from linkwork.homotopy import PolySystem, solve_polynomials, start_solutions, track_paths
 from linkwork.homotopy.atoms import atom_coefficients, atom_form
 from linkwork.homotopy.compiled import ENDGAME, FAILED, INFINITY, REACHED, AtomHomotopy, total_degree_homotopy, track_compiled
+from linkwork.homotopy.evaluation import system_eval
 from linkwork.homotopy.parameter import ParameterFamily, track_parameters
 from linkwork.homotopy.solve import square_up_coefficients
-from linkwork.homotopy.tracker import homotopy_eval, projective_starts, projective_terms, random_patch, track
+from linkwork.homotopy.tracker import homotopy_eval, projective_eval, projective_starts, projective_terms, random_patch, track
 from linkwork.loops.polynomial import parameter_family, polynomial_system, start_set
 from linkwork.mechanisms.parallel import four_bar, planar_3rpr, slider_crank, three_rps_ss
 
@@ -99,6 +100,26 @@ def test_total_degree_evaluation_equals_numpy_and_H_t_a_central_difference():
     h = 1e-6
     fd = (hom.evaluate(X, t + h, g)[0] - hom.evaluate(X, t - h, g)[0]) / (2 * h)
     assert np.allclose(Ht, fd, rtol=1e-7, atol=1e-7)
+
+
+def test_system_eval_equals_numpy_affine_projective_and_per_group():
+    rng = np.random.default_rng(11)
+    Fs = [dense(3, 3, rng) for _ in range(3)]
+    C = np.stack([f.coefficients[0] for f in Fs]) * (1 + 0.5j)
+    C[1, 2, :4] = 0.0                                    # a set whose third equation has lower degree terms only
+    F = PolySystem(Fs[0].exponents, C)
+    x = rng.standard_normal((7, 3)) + 1j * rng.standard_normal((7, 3))
+    g = np.array([0, 2, 1, 1, 0, 2, 2])
+    f, J = system_eval(F, x, g)
+    f0, J0 = F.evaluate(x, g)
+    assert np.allclose(f, f0, rtol=1e-13, atol=1e-13) and np.allclose(J, J0, rtol=1e-13, atol=1e-13)
+    assert system_eval(F, x, g, jacobian=False)[1] is None
+    X = np.concatenate([rng.standard_normal((7, 1)) + 0j, x], 1)
+    for a, b in zip(system_eval(F, X, g, projective=True), projective_eval(F, X, g)):
+        assert np.allclose(a, b, rtol=1e-13, atol=1e-13)
+    G = PolySystem(F.exponents, C[:, :2])                # not square: NumPy's own evaluation
+    for a, b in zip(system_eval(G, x[:, :3], g), G.evaluate(x[:, :3], g)):
+        assert np.allclose(a, b)
 
 
 def numpy_parameter_homotopy(fam, Pu, pg, gamma, patch, seed=0):
@@ -224,7 +245,7 @@ def test_compiled_parameter_homotopy_gives_todays_solutions(name, values):
 def test_paths_out_of_steps_fail_and_are_counted_and_bad_input_is_refused():
     _, ps = closure("3-RPS-SS")
     fam, st = parameter_family(ps), start_set(ps)
-    [r] = track_parameters(fam, st, np.array([[1.2, 1.0, 0.8]]), max_steps=3)
+    [r] = track_parameters(fam, st, np.array([[1.2, 1.0, 0.8]]), max_steps=1)
     assert r.counts["failed"] == len(st.solutions) and not r.complete            # none silently dropped
     F = dense(2, 2, np.random.default_rng(0))
     hom = total_degree_homotopy(F, 1j, random_patch(3, 0))

@@ -184,6 +184,7 @@ def test_compiled_solver_gives_the_reference_iterates():
     assert qa.shape == (0, lm.tree.nq) and r1.shape == (0,)
 
 
+@pytest.mark.slow
 def test_a_sample_does_not_depend_on_its_batch_or_the_threads(monkeypatch):
     m = stewart_gough_ss(BASE, PLAT)
     R, p = _random_poses(5000, 3)

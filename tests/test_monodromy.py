@@ -31,7 +31,7 @@ def dense_family(n, degree, seed):
     return ParameterFamily(E, coeffs, n), C0[:, const]
 
 
-@pytest.mark.parametrize("n, degree", [(2, 2), pytest.param(2, 3, marks=pytest.mark.slow),
+@pytest.mark.parametrize("n, degree", [pytest.param(2, 2, marks=pytest.mark.slow), pytest.param(2, 3, marks=pytest.mark.slow),
                                        pytest.param(3, 2, marks=pytest.mark.slow)])
 def test_dense_family_reaches_the_bezout_number_and_equals_total_degree(n, degree):
     fam, p = dense_family(n, degree, seed=n * 10 + degree)

@@ -17,6 +17,7 @@ def _image_stats(path):
     return img.shape, non_white, len(np.unique(rgb.reshape(-1, 3).round(2), axis=0))
 
 
+@pytest.mark.slow
 def test_draw_writes_a_non_blank_png(tmp_path):
     m = lw.mechanisms.planar_3r(1.0, 0.8, 0.5)
     out = tmp_path / "arm.png"

@@ -71,8 +71,9 @@ def _shipped_with_spherical():
     return [lw.io.load_mechanism(n) for n in ("three_rps", "stewart_gough_ss", "stewart_gough")]
 
 
-@pytest.mark.parametrize("k", [0, 1, pytest.param(2, marks=pytest.mark.slow), 3, 4,
-                               pytest.param(5, marks=pytest.mark.slow)])     # 2, 5: the 6-UPS, 30 coordinates
+@pytest.mark.parametrize("k", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow), 3,
+                               pytest.param(4, marks=pytest.mark.slow),
+                               pytest.param(5, marks=pytest.mark.slow)])     # 2, 5: the 6-UPS, 30 coordinates; 1, 4: 1–2 s
 def test_quaternion_rows_are_phi_at_the_tree_angles(k):
     base, plat = _geometry()
     m = ([three_rps(0.7, 1.0), stewart_gough_ss(base, plat), stewart_gough(base, plat)] + _shipped_with_spherical())[k]

@@ -451,6 +451,7 @@ def test_cli_out_dir_chunk_and_errors(tmp_path, capsys, monkeypatch):
     assert "follows one assembly mode" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_overwrite_removes_the_old_sweep_and_the_cli_asks_for_it(tmp_path):
     import subprocess
     import sys

@@ -128,6 +128,7 @@ def test_chunks_are_written_with_file_writes_not_a_memory_map(tmp_path, monkeypa
     same(res, sweep(UR5, q, qd=np.ones(6), chunk=50, progress=False))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", [[], ["--scheduler", "local"]])
 def test_cli_full_disk_under_a_real_file_size_limit_is_exit_2_and_one_line(tmp_path, where):
     """RLIMIT_FSIZE (no root needed): allocating past it fails in the kernel (EFBIG); the CLI says so in

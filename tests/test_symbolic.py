@@ -206,6 +206,7 @@ def test_tool_in_the_ground_frame(kin3r):
     assert_proven_equal(kin.a_WB_W[T], A)
 
 
+@pytest.mark.slow
 def test_simplify_gives_the_slide_forms_exactly(kin3r):
     """simplify() needs no further sympy.simplify: its output is *structurally* the slide's form."""
     m, q, kin = kin3r

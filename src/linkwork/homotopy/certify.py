@@ -39,6 +39,7 @@ from math import factorial, sqrt
 
 import numpy as np
 
+from .evaluation import system_eval
 from .system import PolySystem
 from .tracker import batched_solve
 
@@ -95,7 +96,7 @@ def condition_number(F: PolySystem, x, J=None, group=None) -> np.ndarray:
     """
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
-    J = F.evaluate(x, g)[1] if J is None else J
+    J = system_eval(F, x, g)[1] if J is None else J
     d = group_degrees(F).astype(float)[g]                                 # (k, n)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
     scaling = np.sqrt(d) * n1[:, None] ** (d - 1.0) * bombieri_weyl_table(F)[g]   # (k, n)
@@ -115,7 +116,7 @@ def alpha_test(F: PolySystem, x, group=None) -> dict:
     (:func:`condition_number`), ``certified`` (α < ALPHA_0) and ``radius`` (2β: the zero lies within it)."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
-    f, J = F.evaluate(x, g)
+    f, J = system_eval(F, x, g)
     D = group_degrees(F).max(1).astype(float)[g]
     beta = np.linalg.norm(batched_solve(J, f), axis=1)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)

@@ -21,9 +21,9 @@ H_t is analytic by the chain rule: dP/dt = (Pg − Pu[g]) ds/dt, du/dP (−sin, 
 
 :func:`track_compiled` runs the predictor–corrector of :func:`~linkwork.homotopy.tracker.track` (the
 NumPy reference, kept as the oracle of the tests) with exactly its rules, one path per ``numba.prange``
-iteration: RK4 on dX/dt = −H_X⁻¹ H_t; at most ``corrector_iters`` Newton corrections, stopping when
-converged (‖ΔX‖ ≤ tol ‖X‖), accepted when they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the
-first is ≤ max_correction ‖X‖; the next step h · clip(0.9 (ρ/e)^(1/5), ¼, 2) from the first correction
+iteration: RK4 on dX/dt = −H_X⁻¹ H_t (k1 the last correction's velocity, kept after a rejection); at
+most ``corrector_iters`` Newton corrections, stopping when converged (‖ΔX‖ ≤ tol ‖X‖), accepted when
+they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is ≤ max_correction ‖X‖; the next step h · clip(0.9 (ρ/e)^(1/5), ¼, 2) from the first correction
 e = ‖ΔX₁‖/‖X‖ (≤ max_step; at least halved on a rejection); the same statuses.
 Linear systems by Gaussian elimination with partial pivoting (an exactly zero pivot gives NaN, so the
 step is rejected, where NumPy's reference would take a least-squares step).  complex128 throughout.
@@ -220,8 +220,9 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
 
 
 # ----------------------------------------------------------------------------- kernel bodies (Python)
-def _solve_py(A, b, x):
-    """x = A⁻¹ b by Gaussian elimination with partial pivoting (A, b overwritten); NaN if a pivot is 0."""
+def _solve_py(A, b, x, c, y, two):
+    """x = A⁻¹ b (and y = A⁻¹ c when ``two``) by Gaussian elimination with partial pivoting (A, b, c
+    overwritten); NaN if a pivot is 0."""
     n = A.shape[0]
     for k in range(n):
         p, big = k, abs(A[k, k].real) + abs(A[k, k].imag)
@@ -232,11 +233,13 @@ def _solve_py(A, b, x):
         if big == 0.0:
             for i in range(n):
                 x[i] = np.nan
+                y[i] = np.nan
             return
         if p != k:
             for j in range(k, n):
                 A[k, j], A[p, j] = A[p, j], A[k, j]
             b[k], b[p] = b[p], b[k]
+            c[k], c[p] = c[p], c[k]
         inv = 1.0 / A[k, k]
         for i in range(k + 1, n):
             f = A[i, k] * inv
@@ -244,11 +247,17 @@ def _solve_py(A, b, x):
                 for j in range(k + 1, n):
                     A[i, j] -= f * A[k, j]
                 b[i] -= f * b[k]
+                if two:
+                    c[i] -= f * c[k]
     for i in range(n - 1, -1, -1):
-        s = b[i]
+        s, r = b[i], c[i]
         for j in range(i + 1, n):
             s -= A[i, j] * x[j]
+            if two:
+                r -= A[i, j] * y[j]
         x[i] = s / A[i, i]
+        if two:
+            y[i] = r / A[i, i]
 
 
 def _coefficients_py(t, g, hd, want_t, ws):
@@ -396,30 +405,34 @@ def _velocity_py(X, t, g, hd, ws, H, HX, Ht, v):
     _evaluate(X, t, g, hd, True, ws, H, HX, Ht)
     for i in range(len(Ht)):
         Ht[i] = -Ht[i]
-    _solve(HX, Ht, v)
+    _solve(HX, Ht, v, H, v, False)
 
 
 def _predict_py(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp):
-    """RK4: Xp = X + dt/6 (k1 + 2 k2 + 2 k3 + k4) (K (4, n1) the stages, Xt scratch; one call site of
-    the velocity, so the kernel holds one copy of the evaluation)."""
+    """RK4: Xp = X + dt/6 (k1 + 2 k2 + 2 k3 + k4) (K (5, n1): k1 given in K[0], the stages, and the
+    next k1 from the corrector in K[4]; Xt scratch; one call site of the velocity, so the kernel holds
+    one copy of the evaluation)."""
     n1 = len(X)
-    for s in range(4):
-        f = 0.0 if s == 0 else (1.0 if s == 3 else 0.5)
+    for s in range(1, 4):
+        f = 1.0 if s == 3 else 0.5
         for i in range(n1):
-            Xt[i] = X[i] if s == 0 else X[i] + f * dt * K[s - 1, i]
-        _velocity(Xt, t if s == 0 else t + f * dt, g, hd, ws, H, HX, Ht, K[s])
+            Xt[i] = X[i] + f * dt * K[s - 1, i]
+        _velocity(Xt, t + f * dt, g, hd, ws, H, HX, Ht, K[s])
     for i in range(n1):
         Xp[i] = X[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
 
 
-def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction):
+def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, v, iters, tol, max_correction):
     """Newton on H(·, t) in place, stopping when converged: (ok, e) — ok when converged, contracting and
-    the first step small; e = ‖ΔX₁‖/‖X‖ (the predictor's relative error)."""
+    the first step small; e = ‖ΔX₁‖/‖X‖ (the predictor's relative error); v the velocity −H_X⁻¹ H_t at
+    the last point evaluated (the next step's k1: tracker._correct)."""
     ok, done, prev, first = True, False, 0.0, np.nan
     n1 = len(X)
     for k in range(iters):
-        _evaluate(X, t, g, hd, False, ws, H, HX, Ht)
-        _solve(HX, H, dX)
+        _evaluate(X, t, g, hd, True, ws, H, HX, Ht)
+        for i in range(n1):
+            Ht[i] = -Ht[i]
+        _solve(HX, H, dX, Ht, v, True)
         nd, sc = 0.0, 0.0
         for i in range(n1):
             X[i] -= dX[i]
@@ -455,17 +468,22 @@ def _track_path_py(X, g, t, hd, fopt, iopt):
     n1 = len(X)
     ws = _workspace(hd, n1)
     H, HX, Ht = np.zeros(n1, np.complex128), np.zeros((n1, n1), np.complex128), np.zeros(n1, np.complex128)
-    K, Xt, Xp, dX = (np.zeros((4, n1), np.complex128), np.zeros(n1, np.complex128), np.zeros(n1, np.complex128),
+    K, Xt, Xp, dX = (np.zeros((5, n1), np.complex128), np.zeros(n1, np.complex128), np.zeros(n1, np.complex128),
                      np.zeros(n1, np.complex128))
     h = first_step
     status, steps, rejected = TRACKING, 0, 0
+    have_k1 = False                                     # K[0] = k1 at (X, t): kept after a rejection too
     for _ in range(max_steps if t > t_end else 0):
         dt = -min(h, t - t_end)
+        if not have_k1:
+            _velocity(X, t, g, hd, ws, H, HX, Ht, K[0])
+            have_k1 = True
         _predict(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp)
-        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, iters, tol, max_correction)
+        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, K[4], iters, tol, max_correction)
         fac = _factor(e, rho)
         if ok:
             X[:] = Xp
+            K[0, :] = K[4]
             t = t + dt
             if abs(t - t_end) < 1e-15:
                 t = t_end

@@ -149,6 +149,11 @@ def _evaluator(family, d, patch, Pu, pg, w, gamma, squared):
     return evaluate
 
 
+#: the step rules of a retry (:func:`~linkwork.homotopy.solve.with_retries`): the total-degree homotopy's
+#: careful start (first step 0.05, at most 0.5) where the first try starts at half the segment
+RETRY_STEPS = dict(first_step=0.05, max_step=0.5)
+
+
 def segment_gamma(seed: int) -> complex:
     """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform in
     [−π/4, π/4] (seeded): another path between the same end points, for a retry.  (Monodromy edges take
@@ -174,11 +179,16 @@ def wide_gamma(seed: int) -> complex:
 def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-8,
                      residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
                      merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000,
-                     gamma: complex | None = None) -> list:
+                     gamma: complex | None = None, first_step: float = 0.5, max_step: float = 1.0) -> list:
     """One :class:`~linkwork.homotopy.HomotopyResult` per parameter set in ``P_user`` (B, k): the start
     set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ (:func:`segment_gamma`,
     unless ``gamma`` is given),
-    the patch and the squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`.  With
+    the patch and the squaring-up matrix; tolerances as in :func:`~linkwork.homotopy.solve_polynomials`.
+    The first step is half the segment and a step may be all of it (``first_step``, ``max_step``; the
+    tracker's step rule (1) then adapts): a parameter path from a generic start is short and well
+    conditioned, and starting at the total-degree homotopy's 0.05 spent 5 of its ≈ 6.4 steps growing
+    the step (Stewart–Gough, 300 instances: 6.8 → 4.9 step attempts per path, all complete, no retry).
+    A retry of an instance takes :data:`RETRY_STEPS` with its new γ.  With
     ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
     if Pu.shape[-1] != family.n_params or Pu.ndim != 2:
@@ -217,7 +227,8 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
             return track_compiled(hom, X, g, **kw)
 
     def trk(X, a, b, g, tol):
-        out = run(X, g, tol=tol, infinity_tol=infinity_tol, max_steps=max_steps, t_start=a, t_end=b)
+        out = run(X, g, tol=tol, infinity_tol=infinity_tol, max_steps=max_steps, t_start=a, t_end=b,
+                  first_step=first_step, max_step=max_step)
         return out[0], out[2]
     group = np.repeat(np.arange(B), S)
     X, status = trk(X0, 1.0, 0.0, group, tol)

@@ -32,8 +32,9 @@ from ..errors import InputError
 from .certify import alpha_test, group_degrees
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
+from .evaluation import system_eval
 from .endgame import ENDGAME_ACCEPT, endgame_runner
-from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_eval, projective_starts,
+from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
                       start_solutions, track_paths)
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
@@ -109,7 +110,7 @@ def _newton(F: PolySystem, x, group, iters: int = 8):
     for _ in range(iters):
         if not len(act):
             break
-        f, J = F.evaluate(x[act], None if g is None else g[act])
+        f, J = system_eval(F, x[act], None if g is None else g[act])
         dx = batched_solve(J, f)
         x[act] = x[act] - dx
         small = np.linalg.norm(dx, axis=1) <= 1e-14 * (1.0 + np.linalg.norm(x[act], axis=1))
@@ -118,15 +119,18 @@ def _newton(F: PolySystem, x, group, iters: int = 8):
 
 
 def _cluster(x, tol):
-    """Labels (N,) grouping points closer than tol (1 + ‖x‖) (greedy, in order)."""
-    labels = -np.ones(len(x), np.int64)
+    """Labels (N,) grouping points closer than tol (1 + ‖x‖) (greedy, in order: each unlabelled point
+    takes the unlabelled points near it)."""
+    N = len(x)
+    near = np.linalg.norm(x[:, None] - x[None], axis=-1) <= tol * (1.0 + np.linalg.norm(x, axis=1))[:, None]
+    if np.count_nonzero(near) == N:                     # all apart (the usual case): one label each
+        return np.arange(N, dtype=np.int64)
+    labels = -np.ones(N, np.int64)
     k = 0
-    for i in range(len(x)):
-        if labels[i] >= 0:
-            continue
-        near = np.linalg.norm(x - x[i], axis=1) <= tol * (1.0 + np.linalg.norm(x[i]))
-        labels[near & (labels < 0)] = k
-        k += 1
+    for i in range(N):
+        if labels[i] < 0:
+            labels[near[i] & (labels < 0)] = k
+            k += 1
     return labels
 
 
@@ -213,7 +217,7 @@ def projective_singular(F: PolySystem, x, tol: float, group=None) -> np.ndarray:
         return np.zeros(0, bool)
     X = np.concatenate([np.ones((len(x), 1)), x], 1)
     X /= np.linalg.norm(X, axis=1, keepdims=True)
-    _, J = projective_eval(F, X, group)
+    _, J = system_eval(F, X, group, projective=True)
     sv = np.linalg.svd(np.concatenate([J, X.conj()[:, None, :]], 1), compute_uv=False)
     return sv[:, -1] <= tol * np.maximum(sv[:, 0], 1e-300)
 
@@ -246,7 +250,7 @@ def _merge_sets(xf, gf, B: int, merge_tol: float):
             continue
         labels = _cluster(xb, merge_tol)
         k = int(labels.max()) + 1
-        sols.append(np.array([xb[labels == j][0] for j in range(k)]).reshape(k, xf.shape[1]))
+        sols.append(xb[np.unique(labels, return_index=True)[1]])         # each cluster's first point
         sg.append(np.full(k, b, np.int64))
         mult.append(np.bincount(labels, minlength=k))
     return np.concatenate(sols), np.concatenate(sg), np.concatenate(mult)
@@ -281,8 +285,9 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     D = group_degrees(Fsq).max(1)
     fe = np.flatnonzero(kind == 0)
     xe, ge = x[fe], gp[fe]
-    res = np.abs(Fsq.evaluate(xe, ge, jacobian=False)[0]).max(1, initial=0) if len(fe) else np.zeros(0)
-    full = np.abs(Ffull.evaluate(xe, ge, jacobian=False)[0]).max(1, initial=0) if len(fe) else res
+    res = np.abs(system_eval(Fsq, xe, ge, jacobian=False)[0]).max(1, initial=0) if len(fe) else np.zeros(0)
+    same = Ffull.coefficients.shape == Fsq.coefficients.shape and np.array_equal(Ffull.coefficients, Fsq.coefficients)
+    full = res if same or not len(fe) else np.abs(system_eval(Ffull, xe, ge, jacobian=False)[0]).max(1, initial=0)
     bound = opts["residual_tol"] * (1 + np.linalg.norm(xe, axis=1)) ** D[ge]
     ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
     fin = ended & (full <= bound)                               # ... and of F itself
@@ -290,7 +295,7 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     singular = projective_singular(Fsq, sols, opts["singular_tol"], sg)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
     sols, alpha, beta, cert = _certify(Fsq, sols, sg, real, singular)
-    resid = np.abs(Ffull.evaluate(sols, sg, jacobian=False)[0]).max(1, initial=0) if len(sols) else np.zeros(0)
+    resid = np.abs(system_eval(Ffull, sols, sg, jacobian=False)[0]).max(1, initial=0) if len(sols) else np.zeros(0)
     out = []
     for b in range(B):
         m, p = sg == b, gp == b

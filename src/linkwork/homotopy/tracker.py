@@ -19,7 +19,10 @@ A path to infinity then stays bounded and ends at X₀ = 0 instead of overflowin
 Each step: a fourth-order Runge–Kutta predictor on the Davidenko equation
 dX/dt = −H_X⁻¹ H_t (H_t = [γ G^h − F^h; 0]), then at most ``corrector_iters`` Newton corrections
 X ← X − H_X⁻¹ H at the new t, stopping as soon as ‖ΔX‖ ≤ ``tol`` ‖X‖ (the tracking accuracy; the end
-points are refined to full precision by Newton at t = 0 afterwards).  A step is accepted when the
+points are refined to full precision by Newton at t = 0 afterwards).  Each correction also solves for
+the velocity −H_X⁻¹ H_t at its point (the same matrix, a second right-hand side), so the next step's k1
+is the last correction's velocity — within ``tol`` ‖X‖ of the accepted point — and after a rejected
+step the k1 at the unchanged (X, t) is kept: three evaluations per RK4 step instead of four.  A step is accepted when the
 corrections converge, shrink (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖, the path-jumping guard) and the first one is small
 (≤ ``max_correction`` ‖X‖).  The step size follows the predictor's error: the first correction
 e = ‖ΔX₁‖/‖X‖ is RK4's local error, O(h⁵), so the next step is
@@ -144,8 +147,9 @@ def _velocity(ev, X, t, group):
     return -batched_solve(HX, Ht)
 
 
-def _rk4(ev, X, t, dt, group):
-    k1 = _velocity(ev, X, t, group)
+def _rk4(ev, X, t, dt, group, k1):
+    """RK4 from X at t over dt; ``k1`` the velocity at (X, t) (from the last correction of the step
+    before, or evaluated by the caller)."""
     k2 = _velocity(ev, X + 0.5 * dt[:, None] * k1, t + 0.5 * dt, group)
     k3 = _velocity(ev, X + 0.5 * dt[:, None] * k2, t + 0.5 * dt, group)
     k4 = _velocity(ev, X + dt[:, None] * k3, t + dt, group)
@@ -153,18 +157,22 @@ def _rk4(ev, X, t, dt, group):
 
 
 def _correct(ev, X, t, group, iters, tol, max_correction):
-    """Newton on H(·, t), each path stopping when converged: (X, ok (N,), e (N,)) — ok when converged,
-    contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error."""
+    """Newton on H(·, t), each path stopping when converged: (X, ok (N,), e (N,), V (N, n + 1)) — ok when
+    converged, contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error; V the
+    velocity −H_X⁻¹ H_t at the last point Newton evaluated (within tol ‖X‖ of the result: the next
+    step's k1, one evaluation saved per step)."""
     X = np.array(X)
     N = len(X)
     ok, done = np.ones(N, bool), np.zeros(N, bool)
     prev, first = np.zeros(N), np.full(N, np.nan)
+    V = np.full(X.shape, np.nan + 0j)
     for k in range(iters):
         a = np.flatnonzero(~done)
         if not len(a):
             break
-        H, HX, _ = ev(X[a], t[a], group[a])
-        dX = batched_solve(HX, H)
+        H, HX, Ht = ev(X[a], t[a], group[a])
+        both = batched_solve_2(HX, H, -Ht)
+        dX, V[a] = both[..., 0], both[..., 1]
         X[a] = X[a] - dX
         nd = np.linalg.norm(dX, axis=1)
         scale = np.linalg.norm(X[a], axis=1)
@@ -177,7 +185,16 @@ def _correct(ev, X, t, group, iters, tol, max_correction):
             ok[a] &= nd <= 0.5 * prev[a]
         done[a] |= nd <= tol * scale
         prev[a] = nd
-    return X, ok & done, first
+    return X, ok & done, first, V
+
+
+def batched_solve_2(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(N, n, 2): A⁻¹ b and A⁻¹ c for stacks A (N, n, n), b and c (N, n), one factorisation each."""
+    B = np.stack([b, c], -1)
+    try:
+        return np.linalg.solve(A, B)
+    except np.linalg.LinAlgError:
+        return np.stack([np.linalg.lstsq(a, v, rcond=None)[0] for a, v in zip(A, B)])
 
 
 def step_factor(e, rho: float) -> np.ndarray:
@@ -243,15 +260,20 @@ def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, ma
     t, h = np.array(np.broadcast_to(np.asarray(t_start, float), (N,))), np.full(N, first_step)
     status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
     status[t <= t_end] = REACHED
+    K1, have = np.zeros_like(X), np.zeros(N, bool)          # k1 at (X, t): kept after a rejection too
     for _ in range(max_steps):
         a = np.flatnonzero(status == TRACKING)
         if not len(a):
             break
         dt = -np.minimum(h[a], t[a] - t_end)
-        Xp = _rk4(evaluate, X[a], t[a], dt, group[a])
-        Xc, ok, e = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
+        need = a[~have[a]]
+        if len(need):
+            K1[need], have[need] = _velocity(evaluate, X[need], t[need], group[need]), True
+        Xp = _rk4(evaluate, X[a], t[a], dt, group[a], K1[a])
+        Xc, ok, e, V = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
         fac = step_factor(e, step_error)
         acc, rej = a[ok], a[~ok]
+        K1[acc] = V[ok]
         X[acc], t[acc] = Xc[ok], np.where(np.abs(t[acc] + dt[ok] - t_end) < 1e-15, t_end, t[acc] + dt[ok])
         steps[acc] += 1
         h[acc] = np.minimum(h[acc] * fac[ok], max_step)

@@ -52,6 +52,7 @@ from ..dh import from_dh
 from ..errors import ConvergenceError, InputError, ModelError
 from ..homotopy import ParameterFamily, StartSet, cached_start_set, monomial_form, track_parameters
 from ..homotopy.atoms import atom_coefficients, atom_form
+from ..homotopy.parameter import RETRY_STEPS
 from ..homotopy.monodromy import start_set_by_monodromy
 from ..homotopy.parameter import save_start_set, start_set_path, structure_key
 from ..homotopy.certify import alpha_test
@@ -358,7 +359,7 @@ def _track(fam: SixRFamily, st: StartSet, P: np.ndarray, seed: int) -> list:
     """The HomotopyResult per row of P (K, 20): the parameter homotopy, instances not complete tracked again
     with seeds seed + k (another γ arc and patch; :func:`~linkwork.homotopy.solve.with_retries`)."""
     return with_retries(track_parameters(fam.family, st, P, seed=seed),
-                        lambda bad, k: track_parameters(fam.family, st, P[bad], seed=seed + k))
+                        lambda bad, k: track_parameters(fam.family, st, P[bad], seed=seed + k, **RETRY_STEPS))
 
 
 def general_6r_ik(model: Model, frame: str, R_WG, p_WG, L: float, *, seed: int = 0) -> list:

@@ -45,8 +45,8 @@ from ..errors import ConvergenceError, InputError, ModelError
 from ..homotopy import PolySystem, monomial_form, solve_polynomials
 from ..homotopy.solve import with_retries
 from ..homotopy.atoms import atom_form
-from ..homotopy.parameter import (ParameterFamily, build_start_set, cached_start_set, start_set_path, structure_key,
-                                 track_parameters)
+from ..homotopy.parameter import (RETRY_STEPS, ParameterFamily, build_start_set, cached_start_set, start_set_path,
+                                 structure_key, track_parameters)
 from .errors import NoAssemblyError
 from .loopmodel import LoopModel, output_frame
 from .options import check_options
@@ -458,7 +458,7 @@ def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_pat
     st = start_set(ps, max_paths=max_paths, classes=classes)
     fam = parameter_family(ps)
     results = with_retries(track_parameters(fam, st, V, seed=seed),
-                           lambda bad, k: track_parameters(fam, st, V[bad], seed=seed + k))
+                           lambda bad, k: track_parameters(fam, st, V[bad], seed=seed + k, **RETRY_STEPS))
     return results, [ps.to_q(r.solutions[r.real], v) for r, v in zip(results, V)]
 
 

@@ -1,0 +1,47 @@
+"""Polynomial systems evaluated by the compiled kernel: :func:`system_eval` is ``PolySystem.evaluate``
+(and :func:`~linkwork.homotopy.tracker.projective_eval`) on :mod:`linkwork.homotopy.compiled`'s evaluation
+kernel — the end-point refinement, the residuals, the singularity test and the α-test of a batch of
+solutions, where the NumPy evaluation was half of a Stewart–Gough solve.
+
+>>> import numpy as np
+>>> from linkwork.homotopy.system import PolySystem
+>>> F = PolySystem(np.array([[2, 0], [0, 1], [0, 0]]), np.array([[1.0, 0, -4.0], [0, 1.0, -1.0]]))  # x² − 4, y − 1
+>>> f, J = system_eval(F, np.array([[2.0, 1.0]]))
+>>> float(np.abs(f).max()), J[0].real.tolist()
+(0.0, [[4.0, 0.0], [0.0, 1.0]])
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from .compiled import total_degree_homotopy
+from .tracker import projective_eval
+
+__all__ = ["system_eval"]
+
+_SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def system_eval(F, x, group=None, jacobian: bool = True, projective: bool = False):
+    """``F.evaluate(x, group, jacobian)`` of a :class:`~linkwork.homotopy.system.PolySystem` by the compiled
+    evaluation kernel (the same values to rounding, ≈ 10–30× faster on large batches): F at t = 0 of its
+    total-degree homotopy, at X = (1, x), so F = H[:, :m] and DF = H_X[:, :m, 1:].  ``projective``: x are
+    projective points X (N, n + 1) and the result is (F^h, ∂F^h/∂X) on F's degrees, as
+    :func:`~linkwork.homotopy.tracker.projective_eval`.  A system that is not square goes to NumPy (its
+    ``evaluate``; projective: ``projective_eval``).  The kernel data is kept per system object (weakly)."""
+    x = np.asarray(x, dtype=complex)
+    n, m = F.n_vars, F.n_eqs
+    g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
+    if m != n:
+        return projective_eval(F, x, g) if projective else F.evaluate(x, g, jacobian)
+    hom = _SYSTEMS.get(F)
+    if hom is None:
+        hom = _SYSTEMS[F] = total_degree_homotopy(F, 1.0, np.ones(n + 1))
+    X = x if projective else np.concatenate([np.ones((len(x), 1), complex), x], 1)
+    H, HX, _ = hom.evaluate(X, np.zeros(len(X)), g)
+    if projective:
+        return H[:, :m], HX[:, :m]
+    return H[:, :m], (HX[:, :m, 1:] if jacobian else None)
