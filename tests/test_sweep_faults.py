@@ -13,6 +13,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -232,21 +233,23 @@ def test_a_torn_journal_line_is_not_a_chunk_written(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_sigkill_after_k_chunks_then_resume_is_bit_identical(tmp_path):
+@pytest.mark.parametrize("sig, after", [("SIGKILL", 50), ("SIGKILL", 200), ("SIGKILL", 350), ("SIGTERM", 200),
+                                        ("SIGINT", 200)])
+def test_a_signal_after_k_chunks_then_resume_is_bit_identical(tmp_path, sig, after):
     d = tmp_path / "s"
     script = textwrap.dedent(f"""
         import os, signal, numpy as np, linkwork as lw
         from linkwork.sweep import sweep
         q = np.random.default_rng(7).uniform(-np.pi, np.pi, (400, 6))
         def progress(done, total):
-            if done >= 200:
-                os.kill(os.getpid(), signal.SIGKILL)
+            if done >= {after}:
+                os.kill(os.getpid(), signal.{sig})
         sweep(lw.mechanisms.ur5(), q, qd=np.ones(6), chunk=50, out_dir={str(d)!r}, progress=progress)
     """)
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-    assert r.returncode == -9, r.stderr
+    assert r.returncode == -getattr(signal, sig), r.stderr          # killed by it (SIGINT: KeyboardInterrupt)
     assert json.loads((d / MANIFEST).read_text())["complete"] is False
-    assert len(store.written_chunks(d, [(i, i + 50) for i in range(0, 400, 50)])) == 4
+    assert len(store.written_chunks(d, [(i, i + 50) for i in range(0, 400, 50)])) == after // 50
     q = np.random.default_rng(7).uniform(-np.pi, np.pi, (400, 6))
     res = sweep(UR5, q, qd=np.ones(6), chunk=50, out_dir=d, progress=False, resume=True)
     same(res, sweep(UR5, q, qd=np.ones(6), chunk=50, progress=False))

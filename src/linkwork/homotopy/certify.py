@@ -102,11 +102,15 @@ def condition_number(F: PolySystem, x, J=None, group=None) -> np.ndarray:
     scaling = np.sqrt(d) * n1[:, None] ** (d - 1.0) * bombieri_weyl_table(F)[g]   # (k, n)
     if not len(x):
         return np.zeros(0)
-    sv = np.linalg.svd(J, compute_uv=False)
-    ok = np.isfinite(sv).all(1) & (sv[:, -1] > 1e-15 * np.maximum(sv[:, 0], 1e-300))
-    eye = np.eye(J.shape[1])
-    M = np.linalg.solve(np.where(ok[:, None, None], J, eye), eye[None] * scaling[:, None, :])   # DF⁻¹ diag(scaling)
-    op = np.linalg.norm(M, ord=2, axis=(1, 2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        S = J / scaling[:, :, None]                                   # diag(scaling)⁻¹ DF
+    sv = np.full((len(x), J.shape[1]), np.nan)
+    good = np.isfinite(S).all((1, 2))
+    if good.any():
+        sv[good] = np.linalg.svd(S[good], compute_uv=False)       # S = (DF⁻¹ diag(scaling))⁻¹
+    ok = good & (sv[:, -1] > 1e-15 * np.maximum(sv[:, 0], 1e-300))
+    with np.errstate(divide="ignore"):
+        op = 1.0 / sv[:, -1]                                          # ‖DF⁻¹ diag(scaling)‖₂
     return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * op), np.inf)
 
 

@@ -515,10 +515,12 @@ def _track_kernel_py(X, group, hd, fopt, iopt, t, status, steps, rejected):
 
 
 def _eval_kernel_py(X, t, group, hd, H, HX, Ht):
-    """(H, H_X, H_t) at every row of X (for tests and checks)."""
-    ws = _workspace(hd, X.shape[1])
-    for p in range(len(X)):
-        _evaluate(X[p], t[p], group[p], hd, True, ws, H[p], HX[p], Ht[p])
+    """(H, H_X, H_t) at every row of X, in parallel over blocks of 64 rows (one workspace each)."""
+    nb = (len(X) + 63) // 64
+    for b in _prange(nb):
+        ws = _workspace(hd, X.shape[1])
+        for p in range(64 * b, min(64 * b + 64, len(X))):
+            _evaluate(X[p], t[p], group[p], hd, True, ws, H[p], HX[p], Ht[p])
 
 
 _prange = range
@@ -542,5 +544,6 @@ def _kernels():
                 _workspace, _velocity, _predict = inline(_workspace_py), inline(_velocity_py), inline(_predict_py)
                 _correct, _factor = inline(_correct_py), inline(_factor_py)
                 _track_path = numba.njit(**opts)(_track_path_py)
-                _KERNELS = (numba.njit(parallel=True, **opts)(_track_kernel_py), numba.njit(**opts)(_eval_kernel_py))
+                _KERNELS = (numba.njit(parallel=True, **opts)(_track_kernel_py),
+                            numba.njit(parallel=True, **opts)(_eval_kernel_py))
     return _KERNELS
