@@ -289,3 +289,17 @@ def puma560_ik(R_W6, p_W6, d1=0.672, a2=0.4318, d3=0.15005, a3=0.0203, d4=0.4318
                 out.append([q1, q2, q3, q4 + flip * math.pi, -beta if not flip else beta, q6 + flip * math.pi])
     q = np.array(out)
     return np.pi - np.mod(np.pi - q, 2 * np.pi)
+
+
+def ur5_q(n, seed=0):
+    """n random UR5 configurations (n, 6), uniform in [−π, π)."""
+    return np.random.default_rng(seed).uniform(-np.pi, np.pi, (n, 6))
+
+
+def same_fields(a, b):
+    """Two sweep results bit-identical, field by field (NaN where the other has NaN)."""
+    assert list(a.keys()) == list(b.keys())
+    for k in a.keys():
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        assert x.shape == y.shape and x.dtype == y.dtype, k
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k

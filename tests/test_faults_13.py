@@ -22,6 +22,7 @@ import logging
 import os
 import signal
 import subprocess
+import re
 import sys
 from pathlib import Path
 
@@ -34,21 +35,9 @@ from linkwork.errors import InputError, LinkworkError
 from linkwork.sweep import MANIFEST, load_sweep, sweep
 from linkwork.sweep import run as sweep_run
 from linkwork.sweep.store import JOURNAL, written_chunks
+from helpers import same_fields as same, ur5_q
 
 UR5 = lw.mechanisms.ur5()
-
-
-def ur5_q(n, seed=0):
-    return np.random.default_rng(seed).uniform(-np.pi, np.pi, (n, 6))
-
-
-def same(a, b):
-    """Bit-identical fields (NaN where the other has NaN)."""
-    assert list(a.keys()) == list(b.keys())
-    for k in a.keys():
-        x, y = np.asarray(a[k]), np.asarray(b[k])
-        assert x.shape == y.shape and x.dtype == y.dtype, k
-        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
 
 
 # ============================================================== 1. worker loss, worker-side I/O errors
@@ -146,10 +135,12 @@ def test_a_killed_worker_is_one_library_error_naming_the_chunk(tmp_path):
             sweep(UR5, q, chunk=100, scheduler=client, out_dir=d, progress=False)
     msg = str(e.value)
     assert type(e.value).__name__ == "WorkerLostError", msg
-    assert msg.startswith("the Dask workers were lost (KilledWorker on chunk 3: "), msg
-    n = len(written_chunks(d, [(i, i + 100) for i in range(0, 800, 100)]))
-    assert f"keeps the {n} of 8 chunks written" in msg and 3 not in written_chunks(d, [(i, i + 100) for i in
-                                                                                      range(0, 800, 100)]), msg
+    # the chunk named is one the dead worker held: 3, or another it had been given (under load it may
+    # hold two, and Dask reports whichever it gives up on first) — never one that was written
+    named = re.match(r"the Dask workers were lost \(KilledWorker on chunk (\d+): ", msg)
+    written = written_chunks(d, [(i, i + 100) for i in range(0, 800, 100)])
+    assert named and int(named.group(1)) not in written and 3 not in written, msg
+    assert f"keeps the {len(written)} of 8 chunks written" in msg, msg
     same(sweep(UR5, q, chunk=100, out_dir=d, progress=False, resume=True), sweep(UR5, q, chunk=100, progress=False))
 
 

@@ -28,23 +28,11 @@ from linkwork.sweep import MANIFEST, load_sweep, make_plan, sweep
 from linkwork.sweep import run as sweep_run
 from linkwork.sweep import store
 from linkwork.sweep.store import JOURNAL, field_bytes
+from helpers import same_fields as same, ur5_q
 
 UR5 = lw.mechanisms.ur5()
 RPS = lw.mechanisms.three_rps_ss(0.7, 1.0)
 RPS_GRID = {"l1": (0.6, 1.6, 10), "l2": (0.6, 1.4, 8), "l3": 0.8}     # 80 samples, 9 outside the workspace
-
-
-def ur5_q(n, seed=0):
-    return np.random.default_rng(seed).uniform(-np.pi, np.pi, (n, 6))
-
-
-def same(a, b):
-    """Bit-identical fields (NaN where the other has NaN)."""
-    assert list(a.keys()) == list(b.keys())
-    for k in a.keys():
-        x, y = np.asarray(a[k]), np.asarray(b[k])
-        assert x.shape == y.shape and x.dtype == y.dtype, k
-        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
 
 
 def enospc(*args, **kwargs):
