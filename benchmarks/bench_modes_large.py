@@ -12,6 +12,9 @@ a 10 × 10 complex system, ~3 kflop each) ≈ 40 · 40 · 20 kflop ≈ 30 Mflop 
 less when the steps are longer.  Bertini 2 is not run: it would track the 373,248 total-degree paths (its
 Python bindings have no monodromy), hours on this machine.
 
+Then, for K = 100 SS instances, the best of 5 runs split into path tracking, the batch summary and the rest
+(:func:`breakdown`; with ``NUMBA_NUM_THREADS=1`` the per-core figures).
+
 Run: ``python -m benchmarks.bench_modes_large`` (``--quick``: K ≤ 20, no 6-UPS build).
 """
 
@@ -68,6 +71,35 @@ def solve_rate(ps, V) -> dict:
                 real=[int(r.counts["real"]) for r in results], qs=qs)
 
 
+def breakdown(ps, V, repeat: int = 5) -> dict:
+    """ms per instance (best of ``repeat``) of the whole batch solve, of its path tracking
+    (``track_compiled``) and of its summary (``summarise_batch``: end points' residuals, singularity test,
+    polishing, α-test), measured by wrapping the two inside one ``homotopy_solve_batch``."""
+    from linkwork.homotopy import parameter as hp
+    track, summary, seen = hp.track_compiled, hp.summarise_batch, {"track": [], "summary": []}
+
+    def timed(f, key):
+        def g(*a, **k):
+            t0 = time.perf_counter()
+            out = f(*a, **k)
+            seen[key].append(time.perf_counter() - t0)
+            return out
+        return g
+    best = dict(total=np.inf, track=np.inf, summary=np.inf)
+    hp.track_compiled, hp.summarise_batch = timed(track, "track"), timed(summary, "summary")
+    try:
+        for _ in range(repeat):
+            seen["track"].clear(), seen["summary"].clear()
+            t0 = time.perf_counter()
+            homotopy_solve_batch(ps, V)
+            best["total"] = min(best["total"], time.perf_counter() - t0)
+            best["track"] = min(best["track"], seen["track"][0])
+            best["summary"] = min(best["summary"], seen["summary"][0])
+    finally:
+        hp.track_compiled, hp.summarise_batch = track, summary
+    return {k: 1e3 * v / len(V) for k, v in best.items()}
+
+
 def multistart_found(mech, names, V, qs, budget_s) -> tuple:
     """(real postures multistart finds with the starts that fit in budget_s per instance, of how many)."""
     lm = mech.compile()
@@ -107,6 +139,10 @@ def main(argv=None):
         r = solve_rate(ps, instances(base, plat, K))
         rows[K] = r
         print(f"| SS | {K} | {r['ms']:.2f} | {r['cpu_ms']:.2f} | {r['per_s']:.0f} | {r['ok']} |")
+    b = breakdown(ps, instances(base, plat, 100))
+    print(f"SS, K = 100, best of 5 (ms per instance): whole solve {b['total']:.2f}, tracking {b['track']:.2f}, "
+          f"summary {b['summary']:.2f}, the rest (end points' Newton, set-up, to_q) "
+          f"{b['total'] - b['track'] - b['summary']:.2f}")
     if not quick:
         t_ups, st_u = build_time(ups)
         print(f"6-UPS: start set {len(st_u.solutions)} postures by monodromy in {t_ups:.1f} s")
