@@ -29,7 +29,6 @@ closed-loop API, which cuts them into a tree plus constraints.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -39,7 +38,7 @@ import numpy as np
 from . import backend as bk
 from .errors import InputError, ModelError
 from .joints import COMPOSITE, JOINTS, PRIMITIVE, joint_type, rodrigues_constants
-from .so3 import rpy_to_R
+from .so3 import rpy_to_R, safe_norm
 
 __all__ = ["Model", "Frame", "ModelBuilder", "JOINT_TYPES", "COMPOSITE_JOINTS", "frozen", "stack_rows", "constant"]
 
@@ -259,12 +258,10 @@ def _unit_axis(axis, where: str) -> np.ndarray:
         return a
     if not np.isfinite(a).all():
         raise ModelError(f"{where}: axis has non-finite entries {a.tolist()}")
-    scale = float(np.abs(a).max())                    # scaled before the norm: 1e200 1e200 0 is no overflow
-    b = a / scale if scale > 0 else a
-    norm = math.hypot(*b.tolist())
-    if scale * norm < 1e-12:
+    norm = float(safe_norm(a))                        # scaled before the norm: 1e200 1e200 0 is no overflow
+    if norm < 1e-12:
         raise ModelError(f"{where}: joint axis {a.tolist()} is zero; give a non-zero direction")
-    return b / norm
+    return a / norm
 
 
 def _rotation(R, rpy, where: str) -> np.ndarray:
