@@ -7,7 +7,7 @@ argument or model element at fault.
 
 from __future__ import annotations
 
-__all__ = ["LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError", "WorkerLostError",
+__all__ = ["did_you_mean", "LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError", "WorkerLostError",
            "LinkworkWarning", "NonFiniteWarning"]
 
 
@@ -41,3 +41,18 @@ class LinkworkWarning(UserWarning):
 
 class NonFiniteWarning(LinkworkWarning, RuntimeWarning):
     """Results overflowed the float range although every input was finite; those entries are NaN."""
+
+
+def did_you_mean(name, known) -> str:
+    """``"; did you mean 'x'?"`` for the closest of the names ``known`` to ``name`` (difflib ratio ≥ 0.6),
+    else ``""`` — the one suggestion of every "unknown name" message.
+
+    >>> did_you_mean("lnk6", ["link5", "link6", "tool"]), did_you_mean("zzz", ["a", "b"])
+    ("; did you mean 'link6'?", '')
+    """
+    import difflib
+
+    if not isinstance(name, str):
+        return ""
+    close = difflib.get_close_matches(name, [str(k) for k in known], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

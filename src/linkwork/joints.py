@@ -45,7 +45,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .errors import ModelError
+from .errors import ModelError, did_you_mean
 from .so3 import cross, matvec, skew
 
 __all__ = ["JointType", "Part", "JOINTS", "CUT_ROW_GROUPS", "PRIMITIVE", "COMPOSITE", "URDF_JOINT_TYPES", "CODES",
@@ -147,7 +147,7 @@ def joint_type(name, where: str = "joint", allowed=None) -> JointType:
     names = tuple(JOINTS) if allowed is None else tuple(allowed)
     if j is None or j.name not in names:
         spell = ", ".join(names)
-        raise ModelError(f"{where}: unknown joint type {name!r}; use one of {spell} "
+        raise ModelError(f"{where}: unknown joint type {name!r}{did_you_mean(name, [*names, *_LOOKUP])}; use one of {spell} "
                          "(or revolute, continuous, prismatic)")
     return j
 

@@ -36,7 +36,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from . import backend as bk
-from .errors import InputError, ModelError
+from .errors import InputError, ModelError, did_you_mean
 from .joints import COMPOSITE, JOINTS, PRIMITIVE, joint_type, rodrigues_constants
 from .so3 import rpy_to_R, safe_norm
 
@@ -182,14 +182,15 @@ class Model:
         try:
             return self.names.index(body)
         except ValueError:
-            raise ModelError(f"no body named {body!r}; bodies are {list(self.names)}") from None
+            raise ModelError(f"no body named {body!r}{did_you_mean(body, self.names)}; bodies are {list(self.names)}") from None
 
     def q_position(self, name: str) -> int:
         """Column of q that belongs to the joint coordinate ``name``."""
         try:
             return self.q_names.index(name)
         except ValueError:
-            raise ModelError(f"no joint coordinate named {name!r}; coordinates are {list(self.q_names)}") from None
+            raise ModelError(f"no joint coordinate named {name!r}{did_you_mean(name, self.q_names)}; coordinates are "
+                             f"{list(self.q_names)}") from None
 
     def frame(self, name: str) -> Frame:
         """A named frame; every body is also a frame (identity placement) under its own name."""
@@ -198,7 +199,8 @@ class Model:
         if name in self.names:
             i = self.names.index(name)
             return Frame(name, i, bk.eye(3, float), np.zeros(3))
-        raise ModelError(f"no frame or body named {name!r}; frames are {list(self.frames)}, "
+        raise ModelError(f"no frame or body named {name!r}{did_you_mean(name, [*self.frames, *self.names])}; frames "
+                         f"are {list(self.frames)}, "
                          f"bodies are {list(self.names)}")
 
     def ancestors(self, body) -> list[int]:

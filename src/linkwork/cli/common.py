@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from ..errors import InputError, LinkworkError
+from ..errors import InputError, LinkworkError, did_you_mean
 from ..io.expressions import decimal, evaluate, nonfinite_word
 from ..report import supports_unicode, to_json
 
@@ -104,7 +104,8 @@ def _pairs(tokens, names, what: str) -> dict:
         n, _, v = t.partition("=")
         n = n.strip()
         if n not in names:
-            raise InputError(f"{what}: unknown name {n!r}; the names are {', '.join(names) or '(none)'}")
+            raise InputError(f"{what}: unknown name {n!r}{did_you_mean(n, names)}; the names are "
+                             f"{', '.join(names) or '(none)'}")
         if n in out:
             raise InputError(f"{what}: {n!r} is given twice")
         out[n] = number(v, f"{what} {n}")
@@ -148,7 +149,7 @@ def parse_range(tok: str, names, kinds, deg: bool):
     if not eq or len(parts) != 3:
         raise InputError(f"--range {tok!r}: expected NAME=START:STOP:STEPS")
     if n not in names:
-        raise InputError(f"--range: unknown name {n!r}; the inputs are {', '.join(names)}")
+        raise InputError(f"--range: unknown name {n!r}{did_you_mean(n, names)}; the inputs are {', '.join(names)}")
     a, b = number(parts[0], f"--range {n} start"), number(parts[1], f"--range {n} stop")
     try:
         k = int_arg(parts[2])

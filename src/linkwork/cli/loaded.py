@@ -23,7 +23,7 @@ from typing import Mapping
 import numpy as np
 
 from .. import report
-from ..errors import InputError
+from ..errors import InputError, did_you_mean
 from ..io import load_mechanism, load_urdf
 from ..joints import joint_type
 from ..loops import assembly_modes
@@ -199,11 +199,13 @@ def _selection(ctx: Loaded, bodies, points):
         elif n in ctx.point_frames:
             sf.append(n)
         else:
-            raise InputError(f"--body: no body or point frame named {n!r}; bodies are {', '.join(ctx.bodies)}"
+            raise InputError(f"--body: no body or point frame named {n!r}"
+                             f"{did_you_mean(n, [*ctx.bodies, *ctx.point_frames])}; bodies are {', '.join(ctx.bodies)}"
                              + (f"; point frames {', '.join(ctx.point_frames)}" if ctx.point_frames else ""))
     for n in points or []:
         if n not in ctx.points:
-            raise InputError(f"--point: no point named {n!r}; points are {', '.join(ctx.points) or '(none)'}")
+            raise InputError(f"--point: no point named {n!r}{did_you_mean(n, ctx.points)}; points are "
+                             f"{', '.join(ctx.points) or '(none)'}")
         sp.append(n)
     return sb, sp, sf
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import backend as bk
 from ..engines.driver import require_numba, run_chunks
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, did_you_mean
 from ..fast import fast_kinematics
 from ..framemotion import FrameMotion
 from ..joints import JOINTS
@@ -380,7 +380,8 @@ class LoopModel:
             raise InputError(f"{what} must map actuated joint names to values, got {type(values).__name__}")
         unknown = [k for k in values if k not in self.input_names()]
         if unknown:
-            raise InputError(f"{what}: unknown joint(s) {unknown}; {known_inputs_text(self.mechanism)}")
+            raise InputError(f"{what}: unknown joint(s) {unknown}{did_you_mean(unknown[0], self.input_names())}; "
+                             f"{known_inputs_text(self.mechanism)}")
         missing = [k for k in self.actuated_names if k not in values]
         extra = [k for k in values if k not in self.actuated_names]
         if missing or extra:
@@ -431,7 +432,7 @@ class LoopModel:
             elif k in jn and jn[k] in self.tree_joints and jn[k].dof > 1:
                 vals.append(([self.q_names.index(c) for c in jn[k].coord_names], _numbers(v, f"guess: {k!r}")))
             elif k not in jn:            # (a cut joint is not a coordinate: ignored)
-                raise InputError(f"guess: unknown joint {k!r}; joints are {list(jn)}"
+                raise InputError(f"guess: unknown joint {k!r}{did_you_mean(k, [*jn, *self.q_names])}; joints are {list(jn)}"
                                  + (f", driven distances {list(self.lengths)}" if self.lengths else ""))
         shapes = [np.shape(v) if len(c) == 1 else np.shape(v)[:-1] for c, v in vals]
         try:

@@ -43,7 +43,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConvergenceError, InputError, ModelError
+from ..errors import ConvergenceError, InputError, ModelError, did_you_mean
 from ..engines.driver import run_chunks
 from .errors import NoAssemblyError
 from .kernels import compiled_solve_block, prepare
@@ -273,7 +273,8 @@ def resolve_actuated(mechanism, actuated: Mapping) -> LoopModel:
     known = [j.name for j in mechanism.joints] + list(mechanism.driven_distances)
     unknown = [k for k in actuated if k not in known]
     if unknown:
-        raise InputError(f"actuated: unknown joint(s) {unknown}; {known_inputs_text(mechanism)}")
+        raise InputError(f"actuated: unknown joint(s) {unknown}{did_you_mean(unknown[0], known)}; "
+                         f"{known_inputs_text(mechanism)}")
     names = mechanism.actuated or tuple(actuated)
     lm = mechanism.compile(names)
     mob = actuation_mobility(lm)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, LinkworkError
+from ..errors import InputError, LinkworkError, did_you_mean
 from ..model import Model
 
 __all__ = ["Field", "KIN_FIELDS", "QUANTITIES", "plan_fields", "file_names"]
@@ -144,7 +144,8 @@ class _Planner:
         tree, points, frames, pframes = self.tree, self.points, self.frames, self.pframes
         valid = list(KIN_FIELDS) + ["q"] + (["qd", "qdd", "converged", "residual", "iterations"]
                                             if self.kind == "loop" else ["qd", "qdd"])
-        return InputError(f"unknown output {o!r}: give a field ({', '.join(valid)}) or a body, point or "
+        known = [*valid, *tree.names[1:], *points, *frames, *pframes]
+        return InputError(f"unknown output {o!r}{did_you_mean(o.split('.')[0], known)}: give a field ({', '.join(valid)}) or a body, point or "
                           f"point frame name, optionally with .R/.p/.w/.v/.alpha/.a (bodies: "
                           f"{', '.join(tree.names[1:])}"
                           + (f"; points: {', '.join(list(points) or list(frames))}" if points or frames else "")

@@ -30,13 +30,12 @@ Joint types, their aliases, DOF and expansions come from :mod:`linkwork.joints`.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import os
 from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError, ModelError
+from ...errors import InputError, ModelError, did_you_mean
 from ...joints import JOINTS, JointType, joint_type
 from ...loops import Mechanism
 from ...mechanisms.catalogue import shipped_mechanisms
@@ -173,9 +172,7 @@ class FileReader(ValueReader):
         try:
             return joint_type(tp)
         except ModelError:
-            close = difflib.get_close_matches(tp, _SPELLINGS, n=1, cutoff=0.6)
-            why = f"; did you mean {close[0]!r}?" if close else ""
-            raise self.err(path, f"unknown joint type {tp!r}{why} (known: {', '.join(JOINT_TYPES)}; "
+            raise self.err(path, f"unknown joint type {tp!r}{did_you_mean(tp, _SPELLINGS)} (known: {', '.join(JOINT_TYPES)}; "
                                  f"also {_ALIASES_TEXT})") from None
 
     def joint_axes(self, path, jt, typ: JointType, kw: dict):

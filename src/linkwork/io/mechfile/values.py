@@ -17,7 +17,6 @@ linkwork.io.mechfile.MechanismFileError: p.toml: joint[1].xyz: unknown name 'b' 
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 import tomllib
@@ -25,6 +24,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ...errors import did_you_mean
 from ...so3 import rpy_to_R
 from ..expressions import CONSTANTS, FUNCTIONS, ExpressionError, evaluate
 from .lines import MechanismFileError, key_lines, path_str
@@ -48,9 +48,8 @@ def show(v) -> str:
 
 
 def hint(name, known) -> str:
-    """``"; did you mean 'x'?"`` for the closest of ``known``, or ``""``."""
-    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
+    """``"; did you mean 'x'?"`` for the closest of ``known``, or ``""`` (:func:`linkwork.errors.did_you_mean`)."""
+    return did_you_mean(name, known)
 
 
 def strip_prefix(msg: str, prefix: str) -> str:
@@ -84,8 +83,7 @@ class ValueReader:
             raise self.err(path, f"must be a table, got {tname(table)}")
         for k in table:
             if k not in allowed:
-                close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.6)
-                why = f"; did you mean {close[0]!r}?" if close else f"; allowed keys are {', '.join(allowed)}"
+                why = did_you_mean(k, allowed) or f"; allowed keys are {', '.join(allowed)}"
                 raise MechanismFileError(self.file, f"unknown key {k!r}{why}", path_str(path) or None,
                                          self.line(path + (k,)))
         for k in required:
