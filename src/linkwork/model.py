@@ -192,6 +192,24 @@ class Model:
             raise ModelError(f"no joint coordinate named {name!r}{did_you_mean(name, self.q_names)}; coordinates are "
                              f"{list(self.q_names)}") from None
 
+    def outside_limits(self, q) -> list:
+        """The coordinates of q (nq,) or a batch (..., nq) outside their ``q_limits`` in any sample, as
+        (name, lowest value, highest value, lower limit, upper limit) — for a warning: kinematics is defined
+        beyond the limits, so nothing refuses such a q.
+
+        >>> b = ModelBuilder()
+        >>> _ = b.add_body("a", joint="R", limits=(-1, 1))
+        >>> m = b.build()
+        >>> m.outside_limits([1.5]), m.outside_limits([0.5])
+        ([('q1', 1.5, 1.5, -1.0, 1.0)], [])
+        """
+        q = np.asarray(q, dtype=float).reshape(-1, self.nq)
+        if not q.size:
+            return []
+        lo, hi = self.q_limits[:, 0], self.q_limits[:, 1]
+        bad = np.flatnonzero(((q < lo) | (q > hi)).any(0))
+        return [(self.q_names[j], float(q[:, j].min()), float(q[:, j].max()), float(lo[j]), float(hi[j])) for j in bad]
+
     def frame(self, name: str) -> Frame:
         """A named frame; every body is also a frame (identity placement) under its own name."""
         if name in self.frames:

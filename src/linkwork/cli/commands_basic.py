@@ -86,6 +86,9 @@ def run_analyze(args: argparse.Namespace) -> int:
     qd = _vector(ctx, args.qd, "--qd", args.deg) if (args.qd or args.qdd) else None
     qdd = _vector(ctx, args.qdd, "--qdd", args.deg) if args.qdd else None
     kin = engine_kinematics(ctx.tree, q, qd, qdd, engine=args.engine)
+    for name, v, _, lo, hi in ctx.tree.outside_limits(q):
+        warnings.warn(f"{name} = {v:.6g} is outside its joint limits [{lo:.6g}, {hi:.6g}] "
+                      f"(computed all the same)", stacklevel=1)
     if ctx.closed:
         r = float(np.abs(constraints(ctx.lm, q)).max())
         if r > 1e-9:
