@@ -298,8 +298,8 @@ def test_bad_inputs_raise_linkwork_errors():
         fast_kinematics(m, q + 1e-20j)
     with pytest.raises(InputError, match="must hold numbers|must be numbers"):
         fast_kinematics(m, np.array(["a"] * 6))
-    with pytest.raises(InputError, match="missing value"):
-        fast_kinematics(lw.mechanisms.planar_3r(1.0, 1.0, 1.0), {"theta1": 0.0})
+    p3 = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)                        # names left out are 0, as in lw.kinematics
+    np.testing.assert_array_equal(fast_kinematics(p3, {"theta2": 0.4}).p_WB, fast_kinematics(p3, [0.0, 0.4, 0.0]).p_WB)
     for bad in (0, -1, 2.5, True, "4"):
         with pytest.raises(InputError, match="chunk must be a positive integer"):
             fast_kinematics(m, q, chunk=bad)

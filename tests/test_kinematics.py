@@ -179,8 +179,11 @@ def test_mapping_with_unknown_or_missing_names():
     m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
     with pytest.raises(lw.InputError, match="unknown joint coordinate.*theta9"):
         lw.kinematics(m, {"theta1": 0, "theta2": 0, "theta3": 0, "theta9": 1})
-    with pytest.raises(lw.InputError, match="missing value.*theta3"):
-        lw.kinematics(m, {"theta1": 0, "theta2": 0})
+    # names left out are 0 (the home pose; at rest for rates), as the CLI's name=value pairs
+    part = lw.kinematics(m, {"theta2": 0.7}, {"theta1": 1.5}, {"theta3": -2.0})
+    full = lw.kinematics(m, [0.0, 0.7, 0.0], [1.5, 0.0, 0.0], [0.0, 0.0, -2.0])
+    for f in ("p_WB", "R_WB", "w_WB_W", "v_WB_W", "alpha_WB_W", "a_WB_W"):
+        np.testing.assert_array_equal(getattr(part, f), getattr(full, f))
 
 
 def test_model_errors_name_the_problem():

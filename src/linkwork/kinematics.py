@@ -181,7 +181,12 @@ def joint_vector(model: Model, x, name: str = "q") -> np.ndarray:
     ``x`` may be an array-like (..., nq) or a mapping from coordinate names to
     values.  Numbers must be finite; SymPy expressions give an object array.  A mapping's values
     broadcast against each other (a scalar holds a coordinate fixed); shapes that do not are an
-    InputError naming them, as is a ``model`` that is not a Model.
+    InputError naming them, as is a ``model`` that is not a Model.  Coordinates a mapping leaves out
+    are 0 — the home pose for q, at rest for rates and accelerations (as the CLI's name=value pairs).
+
+    >>> import linkwork as lw
+    >>> joint_vector(lw.mechanisms.ur5(), {"q2": 0.5}).tolist()
+    [0.0, 0.5, 0.0, 0.0, 0.0, 0.0]
     """
     if not isinstance(model, Model):
         raise InputError(f"model must be a linkwork Model, got {type(model).__name__}")
@@ -189,11 +194,8 @@ def joint_vector(model: Model, x, name: str = "q") -> np.ndarray:
         unknown = sorted(set(x) - set(model.q_names))
         if unknown:
             raise InputError(f"{name}: unknown joint coordinate(s) {unknown}; the model has {list(model.q_names)}")
-        missing = [k for k in model.q_names if k not in x]
-        if missing:
-            raise InputError(f"{name}: missing value(s) for {missing}")
         try:
-            vals = [bk.asarray(x[k]) for k in model.q_names]
+            vals = [bk.asarray(x.get(k, 0.0)) for k in model.q_names]
         except InputError as e:
             raise InputError(f"{name}: {e}") from None
         try:

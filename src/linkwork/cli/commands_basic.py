@@ -65,7 +65,8 @@ def run_demo(args: argparse.Namespace) -> int:
 def configure_analyze(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="a .toml or .urdf mechanism file, or a shipped file's name (e.g. puma560)")
     p.add_argument("--q", nargs="+", required=True, metavar="Q",
-                   help="joint coordinates (rad or m): in the file's coordinate order, or name=value pairs")
+                   help="joint coordinates (rad or m): all, in the file's coordinate order, or name=value "
+                        "pairs (names left out are 0, the home pose) — like --qd, --qdd and lw.kinematics' mappings")
     p.add_argument("--qd", nargs="+", metavar="QD", help="joint rates (rad/s or m/s); names left out are 0")
     p.add_argument("--qdd", nargs="+", metavar="QDD", help="joint accelerations (rad/s² or m/s²); names left out are 0")
     p.add_argument("--deg", action="store_true", help="revolute values in degrees (°, °/s, °/s²)")
@@ -81,8 +82,8 @@ def _vector(ctx, tokens, what: str, deg: bool):
 
 def run_analyze(args: argparse.Namespace) -> int:
     ctx = load(args.file)
-    qv = values(args.q, ctx.q_names, ctx.kind, "--q", args.deg)
-    q = np.array([qv[n] for n in ctx.q_names])
+    qv = values(args.q, ctx.q_names, ctx.kind, "--q", args.deg, partial=True)
+    q = np.array([qv.get(n, 0.0) for n in ctx.q_names])
     qd = _vector(ctx, args.qd, "--qd", args.deg) if (args.qd or args.qdd) else None
     qdd = _vector(ctx, args.qdd, "--qdd", args.deg) if args.qdd else None
     kin = engine_kinematics(ctx.tree, q, qd, qdd, engine=args.engine)

@@ -373,9 +373,10 @@ class LoopModel:
         """Names that may be inputs: the joints and the driven distances."""
         return [j.name for j in self.mechanism.joints] + list(self.mechanism.driven_distances)
 
-    def actuated_values(self, values: Mapping, what: str) -> np.ndarray:
+    def actuated_values(self, values: Mapping, what: str, default: float | None = None) -> np.ndarray:
         """The actuated values (or rates) of a mapping name -> value, as one array (..., n_actuated)
-        in ``actuated_names`` order (shapes broadcast); InputError naming ``what`` otherwise."""
+        in ``actuated_names`` order (shapes broadcast); InputError naming ``what`` otherwise.  With a
+        ``default`` (rates: 0) an actuated joint left out takes it; without, every one is needed."""
         if not isinstance(values, Mapping):
             raise InputError(f"{what} must map actuated joint names to values, got {type(values).__name__}")
         unknown = [k for k in values if k not in self.input_names()]
@@ -383,6 +384,8 @@ class LoopModel:
             raise InputError(f"{what}: unknown joint(s) {unknown}{did_you_mean(unknown[0], self.input_names())}; "
                              f"{known_inputs_text(self.mechanism)}")
         missing = [k for k in self.actuated_names if k not in values]
+        if default is not None:
+            values, missing = {**{k: default for k in missing}, **values}, []
         extra = [k for k in values if k not in self.actuated_names]
         if missing or extra:
             raise InputError(f"{what}: the actuated joints are {list(self.actuated_names)}; "

@@ -115,7 +115,7 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
     ω, v, α, a by the outward recursion (the module's equations).
 
     ``qd``/``qdd`` map the actuated joints and driven distances to their rates (a driven
-    distance's column of Φ_a is ∂Φ/∂l = −2l).  A direct singularity (rank Φ_p < n_p) raises
+    distance's column of Φ_a is ∂Φ/∂l = −2l); one left out is at rest (0).  A direct singularity (rank Φ_p < n_p) raises
     :class:`~linkwork.errors.SingularityError` — the rates are not determined — and an inverse
     one warns (:class:`~linkwork.loops.SingularityWarning`); nothing is divided through.  Close to
     a direct singularity — σ_min/σ_max of the row- and column-equilibrated Φ_p (scale-free,
@@ -140,7 +140,7 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
         raise InputError(f"motion needs a LoopSolution (from lw.solve), got {type(solution).__name__}")
     lm = solution.model
     q = solution.q_tree
-    qa_d = lm.actuated_values(qd, "qd")
+    qa_d = lm.actuated_values(qd, "qd", default=0.0)
     batch = np.broadcast_shapes(q.shape[:-1], qa_d.shape[:-1])
     q = np.broadcast_to(q, batch + q.shape[-1:])
     rep = classify_singularity(lm, q, tol)
@@ -154,7 +154,7 @@ def motion(solution, qd: Mapping, qdd: Mapping | None = None, *, tol: float = 1e
     qdt[..., P] = -matvec(Jp_pinv, matvec(J[..., A], qdt[..., A]))
     qddt = None
     if qdd is not None:
-        qa_dd = lm.actuated_values(qdd, "qdd")
+        qa_dd = lm.actuated_values(qdd, "qdd", default=0.0)
         b = lm.bias(q, qdt)
         qddt = np.zeros(batch + (lm.tree.nq,))
         qddt[..., A] = np.broadcast_to(qa_dd, batch + (len(A),))
