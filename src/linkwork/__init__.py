@@ -7,37 +7,94 @@ implementation of the algorithms.
 >>> kin = lw.kinematics(m, [0.1, 0.2, 0.3], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
 >>> kin.a_WB_B.shape
 (5, 3)
+
+Start-up: ``import linkwork`` loads NumPy and the small core (model, kinematics, loops); every other
+submodule and name below is imported on first use (:func:`__getattr__`, PEP 562), and SymPy, Numba and
+Matplotlib only by the code that needs them — symbolic input, a compiled engine, a picture.  Measured on
+the shared 2-core development machine under load (best of 3-5, ``tests/test_startup.py``): ``import linkwork``
+0.31-0.35 s (was 1.2-2.0 s; NumPy alone 0.14-0.23 s), ``linkwork --help`` 0.6-0.9 s (was 1.2-2.3 s).
 """
 
-from . import numba_cache
+from __future__ import annotations
 
-numba_cache.install()       # before any kernel is decorated: our Numba cache files are authenticated
+import importlib
+import sys
+import types
 
-from . import (backend, codegen, compiled, engines, fast, framemotion, interop, io, joints, loops, mechanisms, mobility,
-               notebook, platform, plot, reduction, se3, so3, symbolic, testing)
-from .dh import from_dh
-from .compiled import CompiledKinematics, compile_kinematics
-from .fast import fast_jacobian, fast_kinematics
-from .io import load_urdf, parse_urdf
-from .errors import ConvergenceError, InputError, LinkworkError, ModelError, SingularityError
-from .jacobians import jacobian_bias
-from .framemotion import FrameMotion
-from .kinematics import BodyState, Kinematics, body_step, joint_vector
-from .engines import jacobian, kinematics   # the reference or a compiled engine: engine="auto"|"numpy"|...
-from .loops import (LoopMotion, LoopSolution, LoopWarning, Mechanism, MobilityWarning, NoAssemblyError,
-                    SingularityReport, SingularityWarning, assembly_modes, classify_singularity, constraint_bias,
-                    constraint_equations, constraint_jacobian, constraints, follow, motion, solve)
-from .loops.ik import IKSolution, inverse_kinematics
-from .mobility import MobilityReport, grubler_kutzbach, mobility
-from .platform import PointFrame, angular_acceleration, angular_velocity, frame_from_points
-from .sweep import SweepResult, load_sweep, sweep
-from .model import Frame, Model, ModelBuilder
-from .reduction import merge_fixed
-from .points import FrameKinematics, PointKinematics, frame_kinematics, point_kinematics
+
+class _Package(types.ModuleType):
+    """The package's module type: ``lw.kinematics``, ``lw.mobility`` and ``lw.sweep`` are functions, so the import
+    system's binding of the same-named submodule (when one is first imported) is not kept."""
+
+    def __setattr__(self, name, value):
+        if name in ("kinematics", "mobility", "sweep") and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+from . import numba_cache   # noqa: E402
+
+numba_cache.install()       # before any kernel is decorated: our Numba cache files are authenticated (a hook
+                            # on Numba's import: Numba itself is not loaded here)
+
+from .errors import ConvergenceError, InputError, LinkworkError, ModelError, SingularityError   # noqa: E402
+from . import notebook      # noqa: E402
 
 notebook.install()          # Jupyter display hooks (the top floor attaches them to the classes)
 
 __version__ = "0.1.0"
+
+#: the submodules listed by ``dir(lw)``, imported on first access as ``lw.<name>`` (as is any other submodule)
+_SUBMODULES = frozenset((
+    "backend", "codegen", "compiled", "engines", "fast", "framemotion", "interop", "io", "joints", "loops",
+    "mechanisms", "mobility", "notebook", "platform", "plot", "reduction", "se3", "so3", "symbolic", "testing",
+))
+
+#: name -> the submodule that defines it, imported on first access as ``lw.<name>``
+_NAMES = {
+    "from_dh": "dh", "CompiledKinematics": "compiled", "compile_kinematics": "compiled",
+    "fast_jacobian": "fast", "fast_kinematics": "fast", "load_urdf": "io", "parse_urdf": "io",
+    "jacobian_bias": "jacobians", "FrameMotion": "framemotion",
+    "BodyState": "kinematics", "Kinematics": "kinematics", "body_step": "kinematics", "joint_vector": "kinematics",
+    "jacobian": "engines", "kinematics": "engines",   # the reference or a compiled engine: engine="auto"|...
+    **dict.fromkeys(("LoopMotion", "LoopSolution", "LoopWarning", "Mechanism", "MobilityWarning", "NoAssemblyError",
+                     "SingularityReport", "SingularityWarning", "assembly_modes", "classify_singularity",
+                     "constraint_bias", "constraint_equations", "constraint_jacobian", "constraints", "follow",
+                     "motion", "solve"), "loops"),
+    "IKSolution": "loops.ik", "inverse_kinematics": "loops.ik",
+    "MobilityReport": "mobility", "grubler_kutzbach": "mobility", "mobility": "mobility",
+    "PointFrame": "platform", "angular_acceleration": "platform", "angular_velocity": "platform",
+    "frame_from_points": "platform",
+    "SweepResult": "sweep", "load_sweep": "sweep", "sweep": "sweep",
+    "Frame": "model", "Model": "model", "ModelBuilder": "model", "merge_fixed": "reduction",
+    "FrameKinematics": "points", "PointKinematics": "points", "frame_kinematics": "points",
+    "point_kinematics": "points",
+    "view": "viewer",     # the browser viewer (docs/viewer.md); viser is imported when a viewer starts
+}
+
+
+def __getattr__(name: str):
+    """``lw.<name>``: import the submodule or the name's module now, and keep the result (PEP 562)."""
+    if name in _NAMES:
+        value = getattr(importlib.import_module(f"linkwork.{_NAMES[name]}"), name)
+    elif name in _SUBMODULES or (name.isidentifier() and not name.startswith("_")):
+        try:                                        # any submodule: lw.homotopy, lw.cli, lw.demo, …
+            value = importlib.import_module(f"linkwork.{name}")
+        except ModuleNotFoundError as e:
+            if e.name != f"linkwork.{name}":
+                raise
+            raise AttributeError(f"module 'linkwork' has no attribute {name!r}") from None
+    else:
+        raise AttributeError(f"module 'linkwork' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | _SUBMODULES | set(_NAMES))
+
 
 __all__ = [
     "backend", "codegen", "compiled", "engines", "fast", "framemotion", "joints", "notebook", "interop", "io",
@@ -52,6 +109,6 @@ __all__ = [
     "inverse_kinematics", "IKSolution",
     "mobility", "grubler_kutzbach", "MobilityReport",
     "frame_from_points", "angular_velocity", "angular_acceleration", "PointFrame",
-    "sweep", "load_sweep", "SweepResult",
+    "sweep", "load_sweep", "SweepResult", "view",
     "LinkworkError", "ModelError", "InputError", "ConvergenceError", "SingularityError",
 ]

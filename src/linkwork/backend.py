@@ -16,10 +16,11 @@ array([sin(x)], dtype=object)
 
 from __future__ import annotations
 
+import functools
 import numbers
+import sys
 
 import numpy as np
-import sympy
 
 from .errors import InputError
 
@@ -37,7 +38,10 @@ __all__ = [
 
 
 def _is_sympy_scalar(x) -> bool:
-    return isinstance(x, sympy.Basic)
+    """True for a SymPy object.  SymPy is never imported here: where it is not loaded, nothing is SymPy
+    (so numeric work does not pay SymPy's start-up, about 0.5 s)."""
+    sympy = sys.modules.get("sympy")
+    return sympy is not None and isinstance(x, sympy.Basic)
 
 
 def is_symbolic(*arrays) -> bool:
@@ -92,6 +96,7 @@ def asarray(x, symbolic: bool | None = None) -> np.ndarray:
 
 
 def _to_sympy(arr: np.ndarray) -> np.ndarray:
+    import sympy
     out = np.empty(arr.shape, dtype=object)
     for idx, e in np.ndenumerate(arr):
         if isinstance(e, numbers.Number) and not isinstance(e, sympy.Basic):
@@ -100,10 +105,11 @@ def _to_sympy(arr: np.ndarray) -> np.ndarray:
     return out
 
 
-_sym_sin = np.frompyfunc(sympy.sin, 1, 1)
-_sym_cos = np.frompyfunc(sympy.cos, 1, 1)
-_sym_sqrt = np.frompyfunc(sympy.sqrt, 1, 1)
-_sym_atan2 = np.frompyfunc(sympy.atan2, 2, 1)
+@functools.lru_cache(maxsize=None)
+def _sym_ufunc(name: str, nin: int):
+    """SymPy's elementwise ``name`` as a NumPy object ufunc (SymPy imported on first symbolic use)."""
+    import sympy
+    return np.frompyfunc(getattr(sympy, name), nin, 1)
 
 
 def _as_obj(x):
@@ -113,28 +119,28 @@ def _as_obj(x):
 def sin(x):
     """Elementwise sine for either backend."""
     if is_symbolic(x):
-        return np.asarray(_sym_sin(_as_obj(x)), dtype=object)
+        return np.asarray(_sym_ufunc("sin", 1)(_as_obj(x)), dtype=object)
     return np.sin(x)
 
 
 def cos(x):
     """Elementwise cosine for either backend."""
     if is_symbolic(x):
-        return np.asarray(_sym_cos(_as_obj(x)), dtype=object)
+        return np.asarray(_sym_ufunc("cos", 1)(_as_obj(x)), dtype=object)
     return np.cos(x)
 
 
 def sqrt(x):
     """Elementwise square root for either backend (complex-safe for numbers)."""
     if is_symbolic(x):
-        return np.asarray(_sym_sqrt(_as_obj(x)), dtype=object)
+        return np.asarray(_sym_ufunc("sqrt", 1)(_as_obj(x)), dtype=object)
     return np.sqrt(x)
 
 
 def atan2(y, x):
     """Elementwise two-argument arctangent for either backend."""
     if is_symbolic(y, x):
-        return np.asarray(_sym_atan2(_as_obj(y), _as_obj(x)), dtype=object)
+        return np.asarray(_sym_ufunc("atan2", 2)(_as_obj(y), _as_obj(x)), dtype=object)
     return np.arctan2(y, x)
 
 
@@ -150,6 +156,7 @@ def result_dtype(*arrays):
 def zeros(shape, dtype) -> np.ndarray:
     """Zeros of ``dtype``; for object arrays the zeros are SymPy's exact 0."""
     if dtype == object:
+        import sympy
         out = np.empty(shape, dtype=object)
         out.fill(sympy.S.Zero)
         return out
@@ -159,6 +166,10 @@ def zeros(shape, dtype) -> np.ndarray:
 def eye(n: int, dtype) -> np.ndarray:
     """Identity of ``dtype``; exact SymPy 0/1 for object arrays."""
     out = zeros((n, n), dtype)
+    one = 1
+    if dtype == object:
+        import sympy
+        one = sympy.S.One
     for i in range(n):
-        out[i, i] = sympy.S.One if dtype == object else 1
+        out[i, i] = one
     return out

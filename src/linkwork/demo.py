@@ -36,7 +36,6 @@ from typing import Sequence
 
 import numpy as np
 
-from . import symbolic
 from .errors import InputError
 from .kinematics import kinematics
 from .loops import solve
@@ -89,6 +88,7 @@ def _wrap(s: str, indent: int, width: int = _WIDTH) -> list[str]:
 
 def _vector_lines(label: str, vec, unicode: bool) -> list[str]:
     """``  label = (x, y, z)`` on one line, or one component a line when long."""
+    from . import symbolic                 # SymPy: imported when the demo runs, not by `linkwork --help`
     head = f"  {label} = "
     one = symbolic.to_text(vec, unicode)
     if _width(head + one) <= _WIDTH:
@@ -105,6 +105,7 @@ def _vector_lines(label: str, vec, unicode: bool) -> list[str]:
 
 
 def _symbolic_lines(unicode: bool) -> list[str]:
+    from . import symbolic
     model = planar_3r()
     q, qd, qdd = symbolic.joint_symbols(model)
     kin = kinematics(model, q, qd, qdd)

@@ -12,6 +12,11 @@ under linkwork's own directories (the package, and :func:`linkwork.engines.gener
               that do not unpickle, a miss with one warning line — Numba then compiles again and overwrites
               the entry.
 
+Numba itself is not imported here (it costs about 0.5 s of start-up): :func:`install` swaps the class at once
+if Numba is loaded, and otherwise puts an import hook on ``numba.core.caching`` that swaps it the moment Numba
+loads — before any kernel can be decorated.  The class is made then (:func:`__getattr__`), from
+:class:`AuthenticatedMixin` and Numba's class.
+
 The key is 32 random bytes in ``~/.config/linkwork/cache.key`` (``$LINKWORK_KEY_FILE``), made on first use with
 mode 0600, outside every cache directory; where it cannot be read or made, a per-process key is used (nothing
 on disk is then trusted: every process compiles).  Cache files of other libraries are left to Numba.
@@ -24,25 +29,23 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import importlib.abc
+import importlib.machinery
 import os
 import pickle
 import secrets
+import sys
 import warnings
 from pathlib import Path
 
-try:                                    # linkwork imports without Numba (its engines then say so)
-    from numba.core import caching
-except ImportError:
-    caching = None
-
-__all__ = ["install", "tag", "cache_key", "AuthenticatedCacheFile", "TRUSTED_ROOTS"]
+__all__ = ["install", "tag", "cache_key", "AuthenticatedCacheFile", "AuthenticatedMixin", "TRUSTED_ROOTS"]
 
 #: directories whose Numba cache files are authenticated (the package; the kernel cache is added by install)
 TRUSTED_ROOTS: list = [str(Path(__file__).resolve().parent)]
 
 _KEY: list = []
 _WARNED: set = set()
-
+_CLASS: list = []          # the AuthenticatedCacheFile class, made once Numba is loaded
 
 def tag(key: bytes, name: str, data: bytes) -> str:
     """HMAC-SHA256 (hex) of a cache file's name and bytes."""
@@ -84,8 +87,9 @@ def _miss(path: str, why: str) -> None:
                       "compiling again", stacklevel=4)
 
 
-class AuthenticatedCacheFile(caching.IndexDataCacheFile if caching is not None else object):
-    """Numba's IndexDataCacheFile with an HMAC tag beside every file under TRUSTED_ROOTS (see the module)."""
+class AuthenticatedMixin:
+    """The methods of :data:`AuthenticatedCacheFile` (Numba's IndexDataCacheFile with an HMAC tag beside
+    every file under TRUSTED_ROOTS, see the module); the class itself is made when Numba is loaded."""
 
     def _read(self, path: str):
         """The file's bytes if its tag is right, else None (after a warning)."""
@@ -162,6 +166,14 @@ class AuthenticatedCacheFile(caching.IndexDataCacheFile if caching is not None e
             self._sign(path)
 
 
+def _make_class(caching):
+    """The class :data:`AuthenticatedCacheFile` on Numba's ``caching`` module (made once)."""
+    if not _CLASS:
+        _CLASS.append(type("AuthenticatedCacheFile", (AuthenticatedMixin, caching.IndexDataCacheFile),
+                           {"__doc__": AuthenticatedMixin.__doc__, "__module__": __name__}))
+    return _CLASS[0]
+
+
 def _split_pickle(data: bytes):
     """(the first pickled object, the bytes after it) of ``data``, as Numba's index file holds them."""
     import io
@@ -170,13 +182,56 @@ def _split_pickle(data: bytes):
     return first, f.read()
 
 
+class _PatchOnImport(importlib.abc.MetaPathFinder):
+    """Loads ``numba.core.caching`` as usual, then swaps its IndexDataCacheFile for ours: Numba is not
+    imported by ``import linkwork`` (it costs about 0.5 s), yet no kernel is ever cached without the tag."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != "numba.core.caching":
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(fullname, path)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _PatchingLoader(spec.loader)
+        return spec
+
+
+class _PatchingLoader(importlib.abc.Loader):
+    def __init__(self, inner):
+        self.inner = inner
+
+    def create_module(self, spec):
+        return self.inner.create_module(spec)
+
+    def exec_module(self, module):
+        self.inner.exec_module(module)
+        _patch(module)
+
+    def __getattr__(self, name):                   # get_source, is_package, ...: the wrapped loader's
+        return getattr(self.inner, name)
+
+
+def _patch(caching) -> None:
+    if not (_CLASS and caching.IndexDataCacheFile is _CLASS[0]):
+        caching.IndexDataCacheFile = _make_class(caching)
+
+
 def install(extra_root=None) -> None:
     """Use :class:`AuthenticatedCacheFile` for every Numba cache made from now on; ``extra_root``: one more
-    directory whose cache files are ours (the kernel cache directory).  Without Numba: nothing to do."""
-    if caching is None:
-        return
+    directory whose cache files are ours (the kernel cache directory).  Numba is not imported here: if it is
+    not loaded yet, the swap happens when it is (an import hook on ``numba.core.caching``)."""
     if extra_root is not None:
         r = os.path.realpath(str(extra_root))
         if r not in TRUSTED_ROOTS:
             TRUSTED_ROOTS.append(r)
-    caching.IndexDataCacheFile = AuthenticatedCacheFile
+    caching = sys.modules.get("numba.core.caching")
+    if caching is not None:
+        _patch(caching)
+    elif not any(isinstance(f, _PatchOnImport) for f in sys.meta_path):
+        sys.meta_path.insert(0, _PatchOnImport())
+
+
+def __getattr__(name):
+    if name == "AuthenticatedCacheFile":          # made on first use: it subclasses a Numba class
+        from numba.core import caching
+        return _make_class(caching)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

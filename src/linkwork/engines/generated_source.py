@@ -40,14 +40,11 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import sympy
 
 from ..kinematics import kinematics
 from ..model import Model
 from ..numba_cache import install as install_cache_root
-from ..printers import RESERVED, MathCode, fresh
-from ..symbolic import joint_symbols
-from .programs import snapped_model, straight_line
+# SymPy, the printers and the programs are imported by the functions that generate code (start-up)
 
 __all__ = ["LEVELS", "LEVEL_INPUTS", "GENERATOR", "BLOCK", "cache_dir", "kernel_source", "load_source"]
 
@@ -100,6 +97,10 @@ _UNSAFE: set = set()
 def _program(model: Model, level: str, snap: float):
     """((q, qd, qdd), program, outputs): the straight-line program of ``level`` for all bodies, and per
     field (its shape, its expressions in the program's symbols)."""
+    import sympy
+
+    from ..symbolic import joint_symbols
+    from .programs import snapped_model, straight_line
     m = snapped_model(model, snap)
     q, qd, qdd = joint_symbols(m)
     kin = kinematics(m, q, qd if level != "pose" else None, qdd if level == "acc" else None)
@@ -117,6 +118,7 @@ def _program(model: Model, level: str, snap: float):
 
 def _code_names(syms, program) -> dict:
     """Symbol -> identifier in the kernel: q_0 …, qd_0 …, qdd_0 …, t_0 … (no user text)."""
+    from ..printers import RESERVED, fresh
     taken = set(RESERVED) | {"k", "kq", "lo", "hi", "chk", "kernel", "one", "tb", "X", "S", "C"} \
         | {f for fs in LEVELS.values() for f in fs}
     names = {}
@@ -146,6 +148,9 @@ def _trig_block(trig: dict, col: dict) -> list:
 
 def _kernel_lines(level: str, syms, program, outs, names) -> list:
     """``def kernel(inputs…, results…, lo, hi)``: configurations lo … hi − 1, returning the finite check."""
+    import sympy
+
+    from ..printers import MathCode
     pr = MathCode()
     sub = {s: sympy.Symbol(n) for s, n in names.items()}
     inputs = LEVEL_INPUTS[level]
@@ -200,6 +205,7 @@ def _one_lines(level: str, nb: int, nq: int) -> list:
 def kernel_source(model: Model, level: str, snap: float) -> tuple[str, dict]:
     """The Python/Numba source of the kernel of ``model`` for ``level``, and statistics about it
     (assignments, operations, seconds deriving and printing)."""
+    import sympy
     t0 = time.perf_counter()
     syms, program, outs = _program(model, level, snap)
     t1 = time.perf_counter()

@@ -69,6 +69,12 @@ class MonodromyResult:
     fresh_checked: int
     history: tuple
 
+    def __repr__(self) -> str:
+        """One line: ``MonodromyResult(16 solutions in 6 unknowns, 9 loops, 300 paths, 0 failed, stable)``."""
+        k, n = np.shape(self.solutions)[0], np.shape(self.solutions)[-1]
+        return (f"MonodromyResult({k} solutions in {n} unknowns, {self.loops} loops, {self.paths} paths, "
+                f"{self.failed} failed, {'stable' if self.stable else 'not stable'})")
+
 
 def _fp(family: ParameterFamily, x, p, p_scale):
     """(F (m,), F_x (m, n), F_p (m, k)) at one point, rows normalised at p; F_p by central differences

@@ -70,6 +70,13 @@ class HomotopyResult:
     counts: dict = field(default_factory=dict)
     complete: bool = False
 
+    def __repr__(self) -> str:
+        """One line of counts: ``HomotopyResult(2 finite of 8 paths, 2 unknowns, 2 real, 2 certified, complete)``."""
+        k, n = np.shape(self.solutions)[0], np.shape(self.solutions)[-1]
+        return (f"HomotopyResult({k} finite of {self.counts.get('paths', '?')} paths, {n} unknowns, "
+                f"{int(np.sum(self.real))} real, {int(np.sum(self.certified))} certified, "
+                f"{'complete' if self.complete else 'not complete'})")
+
 
 def normalise_rows(C: np.ndarray) -> np.ndarray:
     """C (B, m, T) with every row divided by its largest |coefficient| (a zero row left as it is)."""

@@ -47,7 +47,6 @@ from ..framemotion import FrameMotion
 from ..kinematics import kinematics
 from ..model import Model
 from .errors import NoAssemblyError
-from .ik_6r import general_6r_ik
 from .mechanism import Mechanism
 from .solver import assembly_modes, levenberg_marquardt
 
@@ -384,6 +383,7 @@ def all_ik_solutions(model: Model, frame: str, R_WG, p_WG, L: float, *, method: 
 def _general_6r(model: Model, frame: str, R_WG, p_WG, L: float, seed: int, tol: float):
     """``method="general_6r"``: the real solutions of :func:`linkwork.loops.ik_6r.general_6r_ik`, finished
     as the closure's (one IKSolutions, or a list for a batch)."""
+    from .ik_6r import general_6r_ik       # SymPy and the homotopy tracker: imported when used (start-up)
     _check_model(model, frame)
     one = p_WG.ndim == 1
     if not one and (p_WG.ndim != 2 or R_WG.shape != p_WG.shape[:1] + (3, 3)):

@@ -471,6 +471,12 @@ class HomotopyModes(list):
     report: dict
     result: object
 
+    def __repr__(self) -> str:
+        """One line: ``HomotopyModes(2 modes, homotopy, complete)`` (the modes themselves: ``list(modes)``)."""
+        rep = getattr(self, "report", None) or {}
+        done = "complete" if rep.get("complete") else "not complete"
+        return f"{type(self).__name__}({len(self)} modes, {rep.get('method', 'homotopy')}, {done})"
+
 
 @lru_cache(maxsize=32)
 def cached_polynomial_system(lm: LoopModel, spherical: str = "quaternion") -> PolynomialSystem:

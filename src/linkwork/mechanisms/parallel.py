@@ -14,8 +14,8 @@ joints named and a ``home`` guess (which selects the assembly mode that
 from __future__ import annotations
 
 import numpy as np
-import sympy as sp
 
+from ..backend import is_symbolic
 from ..errors import ModelError
 from ..loops import Mechanism
 from ..so3 import rot_z
@@ -89,8 +89,9 @@ def slider_crank(crank: float, rod: float, offset: float = 0.0) -> Mechanism:
 
 
 def _rps_geometry(a, b):
-    sym = isinstance(a, sp.Basic) or isinstance(b, sp.Basic)
+    sym = is_symbolic(a, b)             # SymPy objects, seen without importing SymPy (start-up)
     if sym:
+        import sympy as sp
         h = sp.sqrt(3) / 2
         cs = [(sp.S.One, sp.S.Zero), (-sp.S.Half, h), (-sp.S.Half, -h)]
     else:
@@ -154,7 +155,9 @@ def three_rps_ss(a, b) -> Mechanism:
     _rps_legs(m, a, b)
     for i in (1, 2, 3):
         m.add_point(f"S{i}", f"leg{i}", (0, 0, 0))
-    k = a * (sp.sqrt(3) if isinstance(a, sp.Basic) else np.sqrt(3))
+    if is_symbolic(a):
+        import sympy as sp
+    k = a * (sp.sqrt(3) if is_symbolic(a) else np.sqrt(3))
     for i, j in ((1, 2), (2, 3), (3, 1)):
         m.add_distance(f"S{i}", f"S{j}", k, name=f"eta{i}")
     m.add_point_frame("platform", ["S1", "S2", "S3"], x_point=0, x_sense="outward")

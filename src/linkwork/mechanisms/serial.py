@@ -16,7 +16,6 @@ from __future__ import annotations
 from math import pi
 
 import numpy as np
-import sympy as sp
 
 from ..dh import from_dh
 from ..model import Model, ModelBuilder
@@ -39,6 +38,8 @@ def planar_3r(l1=None, l2=None, l3=None) -> Model:
     >>> planar_3r().p_PJ[2].tolist()
     [l1, 0, 0]
     """
+    if any(v is None for v in (l1, l2, l3)):
+        import sympy as sp                  # symbolic lengths only: SymPy is imported when used (start-up)
     L = [sp.Symbol(f"l{k}", positive=True) if v is None else v for k, v in enumerate((l1, l2, l3), start=1)]
     b = ModelBuilder()
     b.add_body("link1", "ground", "R", q_name="theta1")

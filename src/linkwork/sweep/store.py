@@ -99,8 +99,12 @@ class SweepResult:
         return load_sweep(out_dir, partial)
 
     def __repr__(self) -> str:
-        where = f", out_dir={str(self.out_dir)!r}" if self.out_dir is not None else ""
-        return f"SweepResult(n={self.n}, fields={list(self.fields)}{where})"
+        from ..notebook import sweep_repr          # one line: n, the fields' shapes, failures, out_dir
+        return sweep_repr(self)
+
+    def _repr_html_(self) -> str:
+        from ..notebook import sweep_html          # Jupyter: a table of the fields (name, shape, unit, …)
+        return sweep_html(self)
 
 
 def load_sweep(out_dir, partial: bool = False) -> SweepResult:
