@@ -32,11 +32,14 @@ from typing import Callable, Sequence
 
 from ..report import package_version
 from . import commands_basic as basic
+from . import commands_codegen as codegen
 from . import commands_ik as ik
 from . import commands_loops as loops
 from . import commands_pictures as pictures
 from . import commands_sweep as sweeps
 from . import commands_symbolic as symbolic
+from . import commands_view as view_cmd
+from .loaded import URDF_OPTIONS, urdf_options
 from .common import EXIT_ERROR, MINUS, PROG, Parser, UsageError, dedupe, one_line, protect_values
 
 __all__ = ["Command", "COMMANDS", "build_parser", "main"]
@@ -65,6 +68,8 @@ COMMANDS: list[Command] = [
             basic.configure_mobility, basic.run_mobility),
     Command("symbolic", "closed-form pose, velocity and acceleration of a body, or the loop equations",
             symbolic.configure_symbolic, symbolic.run_symbolic),
+    Command("codegen", "a body's kinematics as a standalone NumPy, Numba or C function (the CSE program)",
+            codegen.configure_codegen, codegen.run_codegen),
     Command("plot", "draw the mechanism in 3D (bodies as links, joints marked) to a .png/.svg/.pdf",
             pictures.configure_plot, pictures.run_plot),
     Command("animate", "an animation (.gif) along a trajectory of actuated inputs, following one assembly mode",
@@ -73,6 +78,8 @@ COMMANDS: list[Command] = [
             sweeps.configure_sweep, sweeps.run_sweep),
     Command("ik", "inverse kinematics of a tree robot: the joint values that put a frame at a target pose",
             ik.configure_ik, ik.run_ik),
+    Command("view", "an interactive 3-D viewer in the browser: a slider per actuated joint, loops solved live",
+            view_cmd.configure_view, view_cmd.run_view),
 ]
 
 
@@ -87,6 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
     for cmd in COMMANDS:
         p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help, parents=[common])
         cmd.configure(p)
+        if any(a.dest == "file" for a in p._actions):            # a command that reads a model file
+            p.add_argument("--rename", nargs="+", metavar="OLD=NEW",
+                           help="URDF: read link OLD as body NEW (e.g. a link named 'ground', linkwork's body 0)")
+            p.add_argument("--mimic", choices=("error", "independent"), default="error",
+                           help="URDF <mimic> joints: refuse them (default) or give each its own coordinate")
         p.set_defaults(_run=cmd.run)
     return parser
 
@@ -120,7 +132,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args, debug: bool) -> int:
+    token = None
     try:
+        if hasattr(args, "mimic"):
+            token = URDF_OPTIONS.set(urdf_options(args.rename, args.mimic))
         return int(args._run(args) or 0)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
@@ -133,6 +148,9 @@ def _run(args, debug: bool) -> int:
         if debug or getattr(args, "debug", False):
             raise
         return _err(one_line(e))
+    finally:
+        if token is not None:
+            URDF_OPTIONS.reset(token)
 
 
 if __name__ == "__main__":   # pragma: no cover

@@ -16,6 +16,7 @@ schema's (docs/json.md), filled from library results: bodies from the
 
 from __future__ import annotations
 
+import contextvars
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -142,10 +143,27 @@ def _from_mechanism(source: str, mech) -> Loaded:
                   len(mech.distances))
 
 
+#: the URDF reading options of the running command (``--rename OLD=NEW``, ``--mimic MODE``): keyword
+#: arguments of :func:`linkwork.load_urdf`, set by ``linkwork.cli.main`` for the command's duration
+URDF_OPTIONS: contextvars.ContextVar = contextvars.ContextVar("linkwork_urdf_options", default=None)
+
+
+def urdf_options(rename_tokens, mimic) -> dict:
+    """``load_urdf`` keywords from ``--rename OLD=NEW …`` tokens and ``--mimic``."""
+    rename = {}
+    for t in rename_tokens or []:
+        old, eq, new = t.partition("=")
+        if not eq or not old.strip() or not new.strip():
+            raise InputError(f"--rename {t!r}: expected OLD=NEW (a link's name in the file, then its body name)")
+        rename[old.strip()] = new.strip()
+    return dict(rename=rename or None, mimic=mimic or "error")
+
+
 def load(source: str) -> Loaded:
-    """The mechanism of a .toml or .urdf file, or of a shipped file's bare name (``three_rps``)."""
+    """The mechanism of a .toml or .urdf file, or of a shipped file's bare name (``three_rps``); a URDF
+    is read with the running command's :data:`URDF_OPTIONS`."""
     if Path(source).suffix.lower() == ".urdf" and not Path(source).is_dir():
-        return _from_model(source, Path(source).stem, load_urdf(Path(source)))
+        return _from_model(source, Path(source).stem, load_urdf(Path(source), **(URDF_OPTIONS.get() or {})))
     return _from_mechanism(source, load_mechanism(source))
 
 

@@ -67,12 +67,13 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from pathlib import Path
 from xml.parsers import expat
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, did_you_mean
 from ..joints import JOINTS, URDF_JOINT_TYPES
 from .expressions import decimal, nonfinite_word
 from ..model import Model, ModelBuilder, check_unit_axis
@@ -208,7 +209,7 @@ def _number(doc: _Doc, el, key: str, default: float, owner) -> float:
 
 
 # --------------------------------------------------------------------------- public API
-def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error") -> Model:
+def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", rename=None) -> Model:
     """Read a URDF file (a path) or URDF text into a :class:`~linkwork.model.Model`.
 
     ``path_or_string``: a ``str``/``os.PathLike`` file path, or the XML itself
@@ -217,16 +218,18 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error") 
     the identity), which also picks one tree out of a file with several roots.
     ``mimic``: ``"error"`` (default) refuses ``<mimic>`` joints, naming them;
     ``"independent"`` gives each mimic joint its own coordinate, ignoring the
-    coupling (Pinocchio's default).  Every problem is a
-    :class:`~linkwork.errors.ModelError` naming the file, line and element.
+    coupling (Pinocchio's default).  ``rename``: a mapping link name -> body name, e.g.
+    ``{"ground": "ground_link"}`` for a link named like linkwork's reserved body 0 (``"ground"``)
+    that is not the root.  Every problem is a :class:`~linkwork.errors.ModelError` naming the file,
+    line and element.
 
     Bodies are the links in depth-first order (parents first); ``model.q_names``
     are the joint names.  See the module docstring for the full mapping.
     """
     if isinstance(path_or_string, bytes):
-        return parse_urdf(path_or_string, root=root, mimic=mimic)
+        return parse_urdf(path_or_string, root=root, mimic=mimic, rename=rename)
     if isinstance(path_or_string, str) and path_or_string.lstrip("\ufeff \t\r\n").startswith("<"):
-        return parse_urdf(path_or_string, root=root, mimic=mimic)
+        return parse_urdf(path_or_string, root=root, mimic=mimic, rename=rename)
     if not isinstance(path_or_string, (str, os.PathLike)):
         raise ModelError(f"load_urdf expects a file path or URDF text, got {type(path_or_string).__name__}")
     if not str(os.fspath(path_or_string)).strip():
@@ -238,13 +241,14 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error") 
         raise ModelError(f"cannot read URDF file {str(path)!r}: {e.strerror or e}") from None
     except ValueError as e:                                  # a NUL byte in the path
         raise ModelError(f"cannot read URDF file {str(path)[:200]!r}: {e}") from None
-    return parse_urdf(data, root=root, mimic=mimic, source=str(path))
+    return parse_urdf(data, root=root, mimic=mimic, rename=rename, source=str(path))
 
 
-def parse_urdf(text, *, root: str | None = None, mimic: str = "error", source: str = "<string>") -> Model:
+def parse_urdf(text, *, root: str | None = None, mimic: str = "error", rename=None,
+               source: str = "<string>") -> Model:
     """Build a :class:`~linkwork.model.Model` from URDF text (``str`` or ``bytes``).
 
-    ``source`` names the text in error messages; ``root`` and ``mimic`` as in
+    ``source`` names the text in error messages; ``root``, ``mimic`` and ``rename`` as in
     :func:`load_urdf`.
 
     >>> m = parse_urdf('<robot name="r"><link name="a"/><link name="b"/>'
@@ -268,7 +272,27 @@ def parse_urdf(text, *, root: str | None = None, mimic: str = "error", source: s
     doc = _Doc(source, lines)
     links, joints = _read_robot(doc, robot)
     order, parent_joint = _tree_order(doc, robot, links, joints, root)
-    return _build(doc, links, order, parent_joint, mimic)
+    return _build(doc, links, order, parent_joint, mimic, _renames(doc, rename, links))
+
+
+def _renames(doc: _Doc, rename, links: dict) -> dict:
+    """``rename`` checked: a mapping from links of the file to new, distinct body names."""
+    if rename is None:
+        return {}
+    if not isinstance(rename, Mapping):
+        raise ModelError(f"rename must map link names to body names, got {type(rename).__name__}")
+    out = {}
+    for old, new in rename.items():
+        if old not in links:
+            raise ModelError(f"{doc.source}: rename: no link named {old!r}{did_you_mean(old, links)}")
+        if not isinstance(new, str) or not new.strip() or new == "ground":
+            raise ModelError(f"{doc.source}: rename: {old!r} -> {new!r} is not a usable body name")
+        out[old] = new
+    names = [out.get(k, k) for k in links]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ModelError(f"{doc.source}: rename: body name(s) {twice} would be used twice")
+    return out
 
 
 # --------------------------------------------------------------------------- reading
@@ -357,22 +381,25 @@ def _tree_order(doc: _Doc, robot, links: dict, joints: list, root):
 
 
 # --------------------------------------------------------------------------- building
-def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str) -> Model:
+def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str, renamed: dict) -> Model:
     root = order[0]
-    if "ground" in order[1:]:
+    if "ground" in order[1:] and "ground" not in renamed:
         raise doc.error(links["ground"], "a link named 'ground' that is not the root: linkwork reserves that "
-                                         "name for body 0 (the root link, if so named, becomes the ground)")
+                                         "name for body 0 (the root link, if so named, becomes the ground); "
+                                         "rename it: rename={'ground': 'ground_link'} (CLI: --rename "
+                                         "ground=ground_link)")
+    name = {k: renamed.get(k, k) for k in order}
     mimics = [parent_joint[c] for c in order[1:] if parent_joint[c]["el"].find("mimic") is not None]
     if mimics and mimic == "error":
         listed = ", ".join(f"{j['name']!r} (mimics {j['el'].find('mimic').get('joint')!r}, line "
                            f"{doc.lines.get(j['el'])})" for j in mimics)
         raise ModelError(f"{doc.source}: mimic joints are not supported: {listed}. A linkwork tree has one "
-                         "free coordinate per joint; pass mimic='independent' to give each mimic joint its "
+                         "free coordinate per joint; pass mimic='independent' (CLI: --mimic independent) to give each mimic joint its "
                          "own coordinate (ignoring the coupling, as Pinocchio does by default), or impose "
                          "q = multiplier·q_ref + offset yourself")
     b = ModelBuilder()
-    if root != "ground":
-        b.add_body(root, "ground", "fixed")
+    if name[root] != "ground":
+        b.add_body(name[root], "ground", "fixed")
     for link in order[1:]:
         j = parent_joint[link]
         el = j["el"]
@@ -392,7 +419,7 @@ def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str) 
                 raise doc.error(ax_el, f"joint axis {axis.tolist()} is zero; give a non-zero direction", el) from None
             kw = dict(axis=axis, q_name=j["name"], limits=_limits(doc, el, j["type"]))
         try:
-            b.add_body(link, j["parent"], jt, xyz=xyz, rpy=rpy, **kw)
+            b.add_body(name[link], name[j["parent"]], jt, xyz=xyz, rpy=rpy, **kw)
         except ModelError as e:                            # e.g. a link named like an earlier one
             raise doc.error(el, str(e)) from None
     return b.build()
