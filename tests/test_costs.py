@@ -157,12 +157,12 @@ def test_unwritable_outputs_fail_before_the_computation(tmp_path, monkeypatch, c
 def test_a_full_disk_while_writing_the_csv_is_one_error(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "out.csv").write_text("an older file\n")
-    real = commands_sweep.report.write_csv
+    real = commands_sweep.write_csv_blocks
 
-    def half_then_full(path, header, rows):
-        real(path, header, list(rows)[:2])
+    def half_then_full(path, header, blocks, total, show=True):
+        real(path, header, [next(iter(blocks))[:2]], 2, False)
         raise OSError(errno.ENOSPC, "No space left on device")
-    monkeypatch.setattr(commands_sweep.report, "write_csv", half_then_full)
+    monkeypatch.setattr(commands_sweep, "write_csv_blocks", half_then_full)
     assert main(["sweep", "planar_3r", "--range", "theta1=0:1:50", "-o", "out.csv", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "the disk is full" in err and "not written" in err and err.count("\n") == 1

@@ -39,7 +39,7 @@ FLOORS = ("ground", "model", "kinematics", "engines", "loops", "io", "app")
 #: Names not (yet) in the tree are the design's planned rooms (poe, ets, frames, engines/, view).
 FLOOR_OF = {
     # ground: errors and elementwise backends, rotations and rigid transforms
-    "errors": "ground", "backend": "ground", "printers": "ground", "numba_cache": "ground", "so3": "ground", "se3": "ground",
+    "errors": "ground", "backend": "ground", "printers": "ground", "numba_cache": "ground", "progress": "ground", "so3": "ground", "se3": "ground",
     # model: the joint room, the frozen Model and its builders, reduction (merge_fixed)
     "joints": "model", "model": "model", "dh": "model", "reduction": "model", "poe": "model", "ets": "model",
     # kinematics: the one body step and everything that is the step run on a model
@@ -52,7 +52,7 @@ FLOOR_OF = {
     # io: files in and out, bridges to other libraries, the shipped mechanisms, testing helpers
     "io": "io", "interop": "io", "mechanisms": "io", "testing": "io",
     # app: the top floor, the only code that imports pictures and tables
-    "cli": "app", "report": "app", "demo": "app", "plot": "app", "sweep": "app", "view": "app",
+    "cli": "app", "report": "app", "demo": "app", "plot": "app", "sweep": "app", "view": "app", "viewer": "app",
     "display": "app", "notebook": "app", "__main__": "app", "": "app",
 }
 

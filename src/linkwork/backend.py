@@ -40,8 +40,8 @@ __all__ = [
 def _is_sympy_scalar(x) -> bool:
     """True for a SymPy object.  SymPy is never imported here: where it is not loaded, nothing is SymPy
     (so numeric work does not pay SymPy's start-up, about 0.5 s)."""
-    sympy = sys.modules.get("sympy")
-    return sympy is not None and isinstance(x, sympy.Basic)
+    basic = getattr(sys.modules.get("sympy"), "Basic", None)    # None too while another thread imports it
+    return basic is not None and isinstance(x, basic)
 
 
 def is_symbolic(*arrays) -> bool:

@@ -335,10 +335,9 @@ def write_picture(path, lengths=DEFAULTS["lengths"], theta_deg=DEFAULTS["theta_d
     kin_rps = sol.kinematics
     plt = pyplot()
     fig = plt.figure(figsize=(11, 5.5))
-    ax1 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax1 = fig.add_subplot(1, 2, 1)                       # planar: drawn in its plane (x, y)
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     draw(kin_arm, ax=ax1, frames=True, title="planar 3R")
-    ax1.view_init(elev=90, azim=-90)          # the plane of the arm, from above
     draw(kin_rps, ax=ax2, loops=m, frames=False, title="3-RPS, l = (1.2, 1.0, 0.8) m (dashed: platform sides)")
     fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)

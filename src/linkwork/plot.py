@@ -26,7 +26,7 @@ from .errors import InputError
 from .kinematics import Kinematics
 from .points import point_kinematics
 
-__all__ = ["draw", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
+__all__ = ["draw", "choose_view", "place_labels", "user_named", "VIEWS", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
 
 
 def pyplot():
@@ -124,14 +124,43 @@ def virtual_bodies(loops) -> set:
     return {tree.body_index(n) for n in names if n in tree.names}
 
 
-def _draw_closure(ax, extra):
+#: the views a picture can take: the ground frame's axes drawn (x, y, z indices)
+VIEWS = {"3d": (0, 1, 2), "xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
+
+
+def choose_view(view: str, points) -> tuple:
+    """The axes drawn: :data:`VIEWS` [view]; ``"auto"`` — a plane when the points (n, 3) are flat along
+    an axis (extent ≤ 1e-9 of the largest: a planar mechanism drawn in 2-D), else 3-D.
+
+    >>> choose_view("auto", [[0, 0, 0], [1, 2, 0]]), choose_view("auto", [[0, 0, 0], [1, 0, 2]])
+    ((0, 1), (0, 2))
+    """
+    if view != "auto":
+        if view not in VIEWS:
+            raise InputError(f"view must be auto or one of {', '.join(VIEWS)}, got {view!r}")
+        return VIEWS[view]
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    ext = P.max(0) - P.min(0) if len(P) else np.ones(3)
+    flat = ext <= 1e-9 * max(float(ext.max()), 1e-300)
+    if not flat.any():
+        return VIEWS["3d"]
+    return tuple(sorted(int(k) for k in np.argsort(-ext)[:2]))
+
+
+def _xyz(dims, P):
+    """The drawn coordinates of points P (..., 3): one array per axis of the view."""
+    P = np.asarray(P, dtype=float).reshape(-1, 3)
+    return [P[:, k] for k in dims]
+
+
+def _draw_closure(ax, extra, dims=(0, 1, 2)):
     for seg in extra["links"]:
-        ax.plot(*np.asarray(seg, dtype=float).T, color="0.25", lw=3, solid_capstyle="round")
+        ax.plot(*_xyz(dims, seg), color="0.25", lw=3, solid_capstyle="round")
     for seg in extra["dashed"]:
-        ax.plot(*np.asarray(seg, dtype=float).T, linestyle="--", color="tab:red", lw=1.5)
-    for (x, y, z), t in extra["joints"]:
+        ax.plot(*_xyz(dims, seg), linestyle="--", color="tab:red", lw=1.5)
+    for xyz, t in extra["joints"]:
         marker, colour = {"R": ("o", "tab:blue"), "P": ("s", "tab:orange")}.get(t, ("D", "tab:green"))
-        ax.scatter([x], [y], [z], s=45, marker=marker, facecolor="white", edgecolor=colour, lw=1.5)
+        ax.scatter(*_xyz(dims, xyz), s=45, marker=marker, facecolor="white", edgecolor=colour, lw=1.5, zorder=3)
 
 
 def _extent(g):
@@ -142,59 +171,108 @@ def _extent(g):
     return c, r
 
 
-def _draw_into(ax, g, frames: bool, labels: bool, names, scale: float):
+def user_named(name: str) -> bool:
+    """Whether a body is one the user named (a label is drawn): not an internal body of a multi-coordinate
+    joint or a virtual chain (``platform__1``, ``|d1|``)."""
+    return "__" not in name and not name.startswith("|")
+
+
+def place_labels(anchors, others, step: float) -> np.ndarray:
+    """Label positions (k, d) beside their ``anchors`` (k, d) (drawn coordinates), greedily: each takes the
+    first of 8 offsets (``step`` away) at least 0.9 ``step`` from every placed label and every point of
+    ``others`` (markers), else the one farthest from them — labels neither sit on markers nor on each other."""
+    A = np.asarray(anchors, dtype=float).reshape(len(anchors), -1)
+    d = A.shape[1]
+    ring = np.array([[np.cos(a), np.sin(a)] for a in np.pi / 4 * np.arange(8) + np.pi / 8])
+    offsets = step * (np.concatenate([ring, np.zeros((8, d - 2))], 1) if d > 2 else ring)
+    taken = [np.asarray(others, dtype=float).reshape(-1, d)]
+    out = np.empty_like(A)
+    for i, a in enumerate(A):
+        cand = a + offsets
+        near = np.concatenate(taken)
+        dist = np.linalg.norm(cand[:, None] - near[None], axis=-1).min(1) if len(near) else np.full(8, np.inf)
+        ok = np.flatnonzero(dist >= 0.9 * step)
+        out[i] = cand[ok[0]] if len(ok) else cand[int(np.argmax(dist))]
+        taken.append(out[i][None])
+    return out
+
+
+def _draw_into(ax, g, frames: bool, labels: bool, names, scale: float, dims=(0, 1, 2)):
     for a, b in g["links"]:
-        ax.plot(*np.stack([a, b]).T, color="0.25", lw=3, solid_capstyle="round")
-    for (x, y, z), t in zip(g["joints"], g["joint_types"]):
-        if t == "R":
-            ax.scatter([x], [y], [z], s=45, marker="o", facecolor="white", edgecolor="tab:blue", lw=1.5)
-        elif t == "P":
-            ax.scatter([x], [y], [z], s=45, marker="s", facecolor="white", edgecolor="tab:orange", lw=1.5)
-    ax.scatter([0], [0], [0], s=80, marker="^", color="black")
-    for name, f in g["frames"].items():
-        ax.scatter(*f, s=15, color="tab:purple")
-        if labels:
-            ax.text(*f, f" {name}", fontsize=7, color="tab:purple")
+        ax.plot(*_xyz(dims, [a, b]), color="0.25", lw=3, solid_capstyle="round")
+    for xyz, t in zip(g["joints"], g["joint_types"]):
+        if t in ("R", "P"):
+            ax.scatter(*_xyz(dims, xyz), s=45, marker="o" if t == "R" else "s", facecolor="white",
+                       edgecolor="tab:blue" if t == "R" else "tab:orange", lw=1.5, zorder=3)
+    ax.scatter(*_xyz(dims, [0, 0, 0]), s=80, marker="^", color="black", zorder=3)
+    for f in g["frames"].values():
+        ax.scatter(*_xyz(dims, f), s=15, color="tab:purple", zorder=3)
     if frames:
         for p, R in zip(g["origins"], g["rotations"]):
             for k, col in enumerate(("tab:red", "tab:green", "tab:blue")):
-                ax.plot(*np.stack([p, p + scale * R[:, k]]).T, color=col, lw=1)
-    if labels:
-        for i, nm in enumerate(names):
-            if i and i not in g["skip"]:
-                ax.text(*g["origins"][i], f" {nm}", fontsize=7, color="0.3")
+                ax.plot(*_xyz(dims, [p, p + scale * R[:, k]]), color=col, lw=1)
+    if not labels:
+        return
+    shown = [(nm, g["origins"][i], "0.3") for i, nm in enumerate(names)
+             if i and i not in g["skip"] and user_named(nm)]
+    shown += [(nm, f, "tab:purple") for nm, f in g["frames"].items() if user_named(nm)]
+    if not shown:
+        return
+    anchors = np.array([_xyz(dims, p) for _, p, _ in shown]).reshape(len(shown), len(dims))
+    markers = np.array(_xyz(dims, np.concatenate([g["joints"].reshape(-1, 3), g["origins"]]))).T
+    at = place_labels(anchors, markers, 0.6 * scale)
+    for (nm, _, colour), xy in zip(shown, at):
+        ax.text(*xy, nm, fontsize=7, color=colour, ha="center", va="center")
 
 
 def draw(kin: Kinematics, ax=None, index=(), frames: bool = False, labels: bool = True, title: str | None = None,
-         loops=None):
-    """Draw one configuration of ``kin`` in 3D and return the Matplotlib figure.
+         loops=None, view: str = "auto"):
+    """Draw one configuration of ``kin`` and return the Matplotlib figure: in 2-D when the mechanism is
+    planar (``view="auto"``: :func:`choose_view`), else in 3-D, or as ``view`` says (3d, xy, xz, yz).
+    Labels name only the bodies and frames the user named (:func:`user_named`), placed off the
+    markers and each other (:func:`place_labels`).
 
     ``loops``: the :class:`~linkwork.loops.LoopModel` (or Mechanism) that ``kin``
     solves, to draw its cut joints and distance constraints too (:func:`closure_segments`)."""
     plt = pyplot()
     g = segments(kin, index, virtual_bodies(loops) if loops is not None else ())
+    extra = closure_segments(loops, kin, index) if loops is not None else None
+    dims = choose_view(view, _all_points(g, extra))
+    if ax is not None and (len(dims) == 3) != hasattr(ax, "get_zlim"):   # the axes given decide 2-D or 3-D
+        dims = VIEWS["3d"] if hasattr(ax, "get_zlim") else choose_view("auto", _all_points(g, extra))[:2]
     if ax is None:
         fig = plt.figure(figsize=(6, 6))
-        ax = fig.add_subplot(projection="3d")
+        ax = fig.add_subplot(projection="3d" if len(dims) == 3 else None)
     else:
         fig = ax.figure
     c, r = _extent(g)
-    _draw_into(ax, g, frames, labels, kin.model.names, 0.2 * r)
-    if loops is not None:
-        _draw_closure(ax, closure_segments(loops, kin, index))
-    _square(ax, c, r)
+    _draw_into(ax, g, frames, labels, kin.model.names, 0.2 * r, dims)
+    if extra is not None:
+        _draw_closure(ax, extra, dims)
+    _square(ax, c, r, dims)
     if title:
         ax.set_title(title)
     return fig
 
 
-def _square(ax, c, r):
-    ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[1] - r, c[1] + r)
-    ax.set_zlim(c[2] - r, c[2] + r)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+def _all_points(g, extra=None) -> np.ndarray:
+    """Every point a picture draws (n, 3): origins, joints, frames and what a loop adds."""
+    pts = [g["origins"], g["joints"].reshape(-1, 3), np.array(list(g["frames"].values())).reshape(-1, 3)]
+    if extra is not None:
+        pts += [np.asarray(s, dtype=float).reshape(-1, 3) for s in extra["links"] + extra["dashed"]]
+    return np.concatenate(pts)
+
+
+def _square(ax, c, r, dims=(0, 1, 2)):
+    set_lim = (ax.set_xlim, ax.set_ylim) + ((ax.set_zlim,) if len(dims) == 3 else ())
+    set_label = (ax.set_xlabel, ax.set_ylabel) + ((ax.set_zlabel,) if len(dims) == 3 else ())
+    for k, lim, lab in zip(dims, set_lim, set_label):
+        lim(c[k] - r, c[k] + r)
+        lab(f"{'xyz'[k]} [m]")
+    if len(dims) == 2:
+        ax.set_aspect("equal")
+        ax.grid(True, lw=0.3, alpha=0.5)
+        return
     try:
         ax.set_box_aspect((1, 1, 1))
     except AttributeError:  # pragma: no cover
@@ -208,8 +286,9 @@ def save(fig, path) -> None:
 
 
 def animate(kin: Kinematics, path, fps: int = 15, frames: bool = False, title: str | None = None,
-            loops=None) -> None:
-    """Write a GIF animation (Pillow) of a batched result (T, nb, …); ``loops`` as in :func:`draw`."""
+            loops=None, progress=None, view: str = "auto") -> None:
+    """Write a GIF animation (Pillow) of a batched result (T, nb, …); ``loops`` as in :func:`draw`;
+    ``progress(i, T)`` (if given) is called as frame i is drawn."""
     plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -222,19 +301,21 @@ def animate(kin: Kinematics, path, fps: int = 15, frames: bool = False, title: s
     lo = np.min([c - r for c, r in zip(cs, rs)], axis=0)
     hi = np.max([c + r for c, r in zip(cs, rs)], axis=0)
     c, r = (lo + hi) / 2, float((hi - lo).max()) / 2
+    extras = [closure_segments(loops, kin, (t,)) if loops is not None else None for t in range(T)]
+    dims = choose_view(view, np.concatenate([_all_points(g, e) for g, e in zip(gs, extras)]))
     fig = plt.figure(figsize=(5, 5))
-    ax = fig.add_subplot(projection="3d")
+    ax = fig.add_subplot(projection="3d" if len(dims) == 3 else None)
 
     def frame(t):
         ax.cla()
-        _draw_into(ax, gs[t], frames, False, kin.model.names, 0.2 * r)
-        if loops is not None:
-            _draw_closure(ax, closure_segments(loops, kin, (t,)))
-        _square(ax, c, r)
+        _draw_into(ax, gs[t], frames, False, kin.model.names, 0.2 * r, dims)
+        if extras[t] is not None:
+            _draw_closure(ax, extras[t], dims)
+        _square(ax, c, r, dims)
         ax.set_title(f"{title + ' — ' if title else ''}{t + 1}/{T}")
 
     anim = FuncAnimation(fig, frame, frames=T, interval=1000 / fps)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    anim.save(str(path), writer=PillowWriter(fps=fps), progress_callback=progress)
     plt.close(fig)
 
 

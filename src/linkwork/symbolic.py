@@ -367,6 +367,17 @@ class _TextPrinter(StrPrinter):
     def __init__(self, unicode: bool):
         super().__init__()
         self.unicode = unicode
+        self._memo: dict = {}
+
+    def _print(self, expr, **kwargs) -> str:
+        """Each distinct sub-expression is printed once (the sort keys below print every term
+        again): linear in the size of the expression's DAG instead of exponential in its depth."""
+        if kwargs or not isinstance(expr, sympy.Basic):
+            return super()._print(expr, **kwargs)
+        out = self._memo.get(expr)
+        if out is None:
+            out = self._memo[expr] = super()._print(expr)
+        return out
 
     def _print_Symbol(self, expr):
         return pretty_symbol(expr.name) if self.unicode else expr.name

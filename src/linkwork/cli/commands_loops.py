@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from .. import report
+from .. import progress, report
 from ..errors import InputError
 from ..loops import assembly_modes, solve
 from .common import add_loop_options, add_output_options, emit, int_arg
@@ -94,6 +94,7 @@ def configure_modes(p: argparse.ArgumentParser) -> None:
                                                "(default: the first point frame, else a body named platform, "
                                                "else the last point, else the last body)")
     add_output_options(p, frame=False)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _output_entry(ctx, kin, out):
@@ -113,8 +114,10 @@ def run_modes(args: argparse.Namespace) -> int:
     out = args.body or default_output(ctx)
     if out is not None and out not in ctx.bodies + list(ctx.points) + list(ctx.point_frames):
         raise InputError(f"--body: no body, point or point frame named {out!r}; bodies are {', '.join(ctx.bodies)}")
-    found = assembly_modes(ctx.mech, act, n_starts=args.starts, seed=args.seed, method=args.method,
-                           distinct=args.distinct)
+    with progress.bar(None, "assembly modes", enabled=not args.quiet, tick=True) as bar:
+        bar.set(args.method or ("multistart" if args.starts is not None else "homotopy"))
+        found = assembly_modes(ctx.mech, act, n_starts=args.starts, seed=args.seed, method=args.method,
+                               distinct=args.distinct)
     rep = found.modes_report
     entries = []
     for k, sol in enumerate(found, start=1):

@@ -17,7 +17,7 @@ import argparse
 
 import numpy as np
 
-from .. import plot
+from .. import plot, progress
 from ..errors import InputError
 from ..kinematics import kinematics
 from ..loops import follow, solve
@@ -31,7 +31,7 @@ __all__ = ["configure_plot", "run_plot", "configure_animate", "run_animate"]
 def configure_plot(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="a .toml or .urdf mechanism file, or a shipped file's name")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--q", nargs="+", metavar="Q", help="all tree coordinates (order or name=value), drawn as given")
+    g.add_argument("--q", nargs="+", metavar="Q", help="tree coordinates: all, in order, or name=value pairs (names left out are 0), drawn as given")
     g.add_argument("--set", nargs="+", metavar="NAME=VALUE", help="actuated values; closed loops are solved first")
     p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
     p.add_argument("--mode", type=int_arg, metavar="K", help="draw assembly mode K as numbered by 'linkwork modes'")
@@ -40,6 +40,12 @@ def configure_plot(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", action="store_true", help="draw every body's x, y, z axes (red, green, blue)")
     p.add_argument("--no-labels", action="store_true", help="leave out the body and point names")
     p.add_argument("--title", help="the picture's title (default: the mechanism's name)")
+    _view_option(p)
+
+
+def _view_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--view", choices=("auto",) + tuple(plot.VIEWS), default="auto",
+                   help="the plane drawn (xy, xz, yz) or 3d; auto (default): 2-D when the mechanism is planar")
 
 
 def _tree_only(args) -> None:
@@ -52,8 +58,8 @@ def _configuration(ctx, args):
     if args.q:
         if args.mode is not None or args.guess:
             raise InputError("--guess and --mode go with --set (solving the loops), not with --q")
-        qv = values(args.q, ctx.q_names, ctx.kind, "--q", args.deg)
-        return kinematics(ctx.tree, np.array([qv[n] for n in ctx.q_names]))
+        qv = values(args.q, ctx.q_names, ctx.kind, "--q", args.deg, partial=True)
+        return kinematics(ctx.tree, np.array([qv.get(n, 0.0) for n in ctx.q_names]))
     act = actuated_values(ctx, args.set, args.deg)
     if ctx.closed:
         return solve(ctx.mech, act, guess(ctx, args, act)).kinematics
@@ -67,7 +73,7 @@ def run_plot(args: argparse.Namespace) -> int:
         ctx = load(args.file)
         kin = _configuration(ctx, args)
         fig = plot.draw(kin, frames=args.frames, labels=not args.no_labels,
-                        title=args.title if args.title is not None else ctx.name, loops=ctx.lm)
+                        title=args.title if args.title is not None else ctx.name, loops=ctx.lm, view=args.view)
         out.write(lambda path: plot.save(fig, path))
     what = []
     if ctx.cut_joints:
@@ -90,6 +96,8 @@ def configure_animate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deg", action="store_true", help="angles of revolute joints in degrees")
     p.add_argument("--frames", action="store_true", help="draw every body's axes")
     p.add_argument("--title", help="the animation's title (default: the mechanism's name)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _view_option(p)
 
 
 def _trajectory(ctx, args, cols, T: int):
@@ -129,11 +137,13 @@ def run_animate(args: argparse.Namespace) -> int:
         T = len(next(iter(cols.values())))
         if T < 2:
             raise InputError(f"{args.trajectory}: an animation needs at least 2 rows, got {T}")
-        kin, done = _trajectory(ctx, args, cols, T)
+        with progress.bar(None, "following the path", enabled=not args.quiet and ctx.closed, tick=True):
+            kin, done = _trajectory(ctx, args, cols, T)
         fps = _fps(args, t)
-        out.write(lambda path: plot.animate(kin, path, fps=int(round(fps)), frames=args.frames,
-                                            title=args.title if args.title is not None else ctx.name,
-                                            loops=ctx.lm))
+        with progress.bar(done, "animate", enabled=not args.quiet, unit="frame") as bar:
+            out.write(lambda path: plot.animate(kin, path, fps=int(round(fps)), frames=args.frames,
+                                                title=args.title if args.title is not None else ctx.name,
+                                                loops=ctx.lm, progress=lambda i, n: bar.update(), view=args.view))
     print_text(f"wrote {args.output}: {done} frames at {int(round(fps))} frames/s"
                + ("" if done == T else f" (the path was followed for {done} of {T} rows)") + "\n")
     return 0

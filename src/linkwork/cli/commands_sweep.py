@@ -15,12 +15,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import csv
 import math
+import sys
+import time
 import warnings
 
 import numpy as np
 
-from .. import report
+from .. import progress, report
 from ..errors import InputError
 from ..loops import follow
 from ..sweep import CHUNK_LOOP, CHUNK_TREE, sweep
@@ -103,6 +106,31 @@ def _header(ctx, outputs, with_rates: bool) -> list:
     return header
 
 
+#: above this many rows a CSV sweep says that --out-dir (NumPy .npy files) is the fast way
+CSV_HINT_ROWS = 100_000
+
+
+def write_csv_blocks(path, header, blocks, total: int, show: bool = True) -> int:
+    """:func:`linkwork.report.write_csv`'s file byte for byte (csv's ``\\r\\n`` rows, floats by ``repr``),
+    written a block (2-D float array) at a time under a progress bar; returns the row count."""
+    n = 0
+    with open(path, "w", newline="", encoding="utf-8") as f, \
+            progress.bar(total, "writing CSV", enabled=show, unit="row") as bar:
+        csv.writer(f).writerow(header)
+        for block in blocks:
+            f.write("".join([",".join(map(repr, r)) + "\r\n" for r in block.tolist()]))
+            n += len(block)
+            bar.update(len(block))
+    return n
+
+
+def csv_hint(n: int, seconds: float, quiet: bool) -> None:
+    """One line on stderr after a CSV of more than :data:`CSV_HINT_ROWS` rows: --out-dir is ~5-10x faster."""
+    if n > CSV_HINT_ROWS and not quiet:
+        print(f"{PROG}: note: writing {n} rows as CSV took {seconds:.1f} s; --out-dir DIR stores the same "
+              "sweep as NumPy .npy files, several times faster (and resumable with --resume)", file=sys.stderr)
+
+
 def run_sweep(args: argparse.Namespace) -> int:
     """The outputs (-o, --plot) are claimed before anything is computed, and written whole or not at all."""
     _check_flags(args)
@@ -183,7 +211,7 @@ def _follow_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
     inputs = {n: g.ravel() for n, g in zip(rn, grids)}
     for n, v in fixed.items():
         inputs[n] = np.full(N, v)
-    prog = report.Progress(N, enabled=not args.quiet, label=f"{PROG} sweep ")
+    prog = progress.bar(N, f"{PROG} sweep", enabled=not args.quiet, unit="sample")
     try:
         q_rows, kin_rows, stopped = _follow_in_pieces(ctx, args, inputs, qd, N, prog)
     finally:
@@ -221,25 +249,27 @@ def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
     start = guess(ctx, args, {n: (spec[n][0] if n in rn else spec[n]) for n in ctx.input_names()}) \
         if ctx.closed else None
     chunk = args.chunk or max(1, min(CHUNK_LOOP if ctx.closed else CHUNK_TREE, -(-N // 50)))
-    prog = report.Progress(N, enabled=not args.quiet, label=f"{PROG} sweep ")
+    prog = progress.bar(N, f"{PROG} sweep", enabled=not args.quiet, unit="sample")
     res = sweep(ctx.mech if ctx.mech is not None else ctx.tree, spec, qd=qd, outputs=fields, chunk=chunk,
                 scheduler=args.scheduler, n_workers=args.workers or 2, out_dir=args.out_dir, progress=prog,
                 guess=start, warm_start=False, overwrite=args.overwrite, engine=args.engine,
                 resume=args.resume)
     header = _header(ctx, outputs, qd is not None)
 
-    def rows():
+    def blocks():
         step = 65536
         for lo in range(0, res.n, step):
             hi = min(res.n, lo + step)
-            block = np.concatenate([np.asarray(res[f][lo:hi], dtype=float).reshape(hi - lo, -1) for f in fields], 1)
-            yield from block.tolist()
+            yield np.concatenate([np.asarray(res[f][lo:hi], dtype=float).reshape(hi - lo, -1) for f in fields], 1)
 
-    table = list(rows()) if args.plot else None
+    table = [r for b in blocks() for r in b.tolist()] if args.plot else None
     parts = []
     if args.csv is not None:
-        n = args.csv_out.write(lambda path: report.write_csv(path, header, table if table is not None else rows()))
+        t0 = time.perf_counter()
+        n = args.csv_out.write(lambda path: report.write_csv(path, header, table) if table is not None else
+                               write_csv_blocks(path, header, blocks(), res.n, not args.quiet))
         parts.append(f"wrote {args.csv}: {n} rows, {len(header)} columns ({', '.join(header[:3])}, …)")
+        csv_hint(n, time.perf_counter() - t0, args.quiet)
     if args.out_dir is not None:
         shown = list(res.keys())
         parts.append(f"wrote {args.out_dir}: {res.n} samples, {len(shown)} fields "

@@ -21,9 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.mechfile.convert import mechanism_from_model
-from ..io.mechfile.writer import dump_mechanism
 from . import parallel, serial
+
+
+def mechanism_from_model(model, name: str):
+    """:func:`linkwork.io.mechfile.mechanism_from_model` (imported when a builder runs: ``linkwork.io``
+    re-exports this module, so a module-level import would be a circle when this module loads first)."""
+    from ..io.mechfile.convert import mechanism_from_model as convert
+    return convert(model, name=name)
 
 __all__ = ["SHIPPED_DIR", "SHIPPED_NAMES", "shipped_mechanisms", "shipped_builders",
            "shipped_mechanism_texts", "write_shipped_mechanisms"]
@@ -95,6 +100,7 @@ def shipped_mechanism_texts() -> dict:
         header = (f"{name}: generated from linkwork.mechanisms.{call}\n"
                   "by linkwork.io.mechfile.write_shipped_mechanisms() — edit the Python builder, not this file.\n"
                   "Lengths in metres, angles in radians; the format is described in docs/file-format.md.")
+        from ..io.mechfile.writer import dump_mechanism
         out[name] = dump_mechanism(build(), header)
     return out
 

@@ -40,7 +40,7 @@ import numpy as np
 from .. import loops
 from ..errors import InputError, WorkerLostError
 from ..loops import LoopWarning
-from ..report import Progress
+from ..progress import bar as progress_bar
 from .chunk import KIN_ARRAYS, ChunkOut, run_chunk
 from .plan import Job, Plan, make_plan
 from .fields import file_names
@@ -313,9 +313,9 @@ class _Callback:
 def _progress(progress, N):
     """An object with update(n)/close() from progress=True/False/a callable/a Progress-like object."""
     if progress is True:
-        return Progress(N, label="linkwork.sweep ")
+        return progress_bar(N, "linkwork.sweep", unit="sample")
     if progress is False or progress is None:
-        return Progress(N, enabled=False)
+        return progress_bar(N, enabled=False)
     if hasattr(progress, "update") and hasattr(progress, "close"):
         return progress
     if callable(progress):

@@ -1,0 +1,313 @@
+"""The browser viewer: a :class:`~linkwork.viewer.state.ViewerState` wired to a viser server.
+
+`viser <https://viser.studio>`_ (the ``view`` extra) serves a three.js scene and GUI widgets
+from this process to a local browser page (no internet).  The scene shows every body as a
+link between its joint frames (dark grey; a cut joint's two halves too), distance constraints
+(SS rods) as blue-grey bars, joints as markers (revolute blue, prismatic orange, others green), and — with
+*frames* — every body's x, y, z axes (red, green, blue).  The panel has one slider per input
+(:attr:`ViewerState.sliders`), *frames*, *velocity arrows* with one *rate* slider per input
+(rad/s, or length units/s; each starts at 1) and the body whose origin gets the arrow
+(default: all), and for closed loops the *assembly mode* list (filled in the background by
+:meth:`ViewerState.modes` at the current inputs) and a status line.
+
+A velocity arrow is v_WB_W · τ from the body's origin, with one τ for all arrows chosen so
+that the longest is 0.3 of the length scale; the status line gives max |v|.  *acceleration arrows*
+do the same (orange) for the classical acceleration a_WB_W at those rates and zero input
+accelerations (q̈_a = 0: a = dv/dt along the path a(t) = a + ȧ t).
+
+viser is imported when a viewer starts; without it :func:`require_viser` raises an
+ImportError naming ``pip install "linkwork[view]"``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import sys
+import threading
+import time
+
+import numpy as np
+
+from ..errors import LinkworkError
+from .state import ViewerState
+
+__all__ = ["Viewer", "view", "require_viser", "INSTALL_HINT"]
+
+INSTALL_HINT = 'the viewer needs viser: pip install "linkwork[view]"'
+_ALL = "all bodies"
+_JOINT_COLOURS = {"R": (31, 119, 180), "P": (255, 127, 14)}
+
+
+def require_viser():
+    """The viser module, or an ImportError naming the ``view`` extra."""
+    try:
+        import viser
+    except ImportError as e:
+        raise ImportError(INSTALL_HINT) from e
+    return viser
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) of rotation matrices (..., 3, 3)."""
+    from viser import transforms
+
+    return np.asarray(transforms.SO3.from_matrix(np.asarray(R, float)).wxyz)
+
+
+class Viewer:
+    """A running viewer of ``source`` (a Model, a Mechanism, a file or shipped name, or a ViewerState).
+
+    ``url`` is where to point a browser; ``state`` the numbers shown; :meth:`move` sets inputs as a
+    slider would; :meth:`stop` ends the server.  ``port=0`` takes a free port.
+
+    >>> v = Viewer("planar_3r", port=0)
+    >>> v.move({"theta1": 0.5}), v.state.inputs["theta1"], v.sliders["theta1"].value
+    (True, 0.5, 0.5)
+    >>> v.stop()
+    """
+
+    def __init__(self, source, *, host: str = "127.0.0.1", port: int = 8080, name: str | None = None):
+        viser = require_viser()
+        self.state = source if isinstance(source, ViewerState) else ViewerState(source, name=name)
+        with contextlib.redirect_stdout(io.StringIO()):          # viser's own banner: we print one URL
+            self.server = viser.ViserServer(host=host, port=port, label=f"linkwork · {self.state.name}",
+                                            verbose=False)
+        self.host, self.port = host, self.server.get_port()
+        self._lock = threading.RLock()
+        self._modes_busy = threading.Lock()
+        self._echo = threading.local()
+        self._nodes: dict = {}
+        self.redraws = 0
+        self._build_gui()
+        self._camera()
+        self.redraw()
+        if self.state.closed:
+            import sympy  # noqa: F401 - the mode search imports it; first imports racing in two threads break
+
+            self._list_modes_later()
+
+    @property
+    def url(self) -> str:
+        host = "localhost" if self.host in ("0.0.0.0", "") else self.host
+        return f"http://{host}:{self.port}"
+
+    # ------------------------------------------------------------------ the panel
+    def _build_gui(self) -> None:
+        gui, st = self.server.gui, self.state
+        gui.add_markdown(f"**{st.name}**: " + ("closed loops; the sliders are the actuated joints"
+                                               if st.closed else "a tree; one slider per joint"))
+        self.status = gui.add_markdown("status: ok")
+        self.sliders = {}
+        with gui.add_folder("inputs"):
+            for s in st.sliders:
+                h = gui.add_slider(f"{s.name} ({'rad' if s.kind == 'R' else 'length'})", s.lower, s.upper,
+                                   s.step, s.value)
+                h.on_update(lambda _e, n=s.name: self._on_slider(n))
+                self.sliders[s.name] = h
+        if st.closed:
+            self.mode_list = gui.add_dropdown("assembly mode", ["(searching…)"])
+            self.mode_list.on_update(lambda _e: self._on_mode())
+            gui.add_button("list modes here").on_click(lambda _e: self._list_modes_later())
+        self.frames = gui.add_checkbox("frames", False)
+        self.frames.on_update(lambda _e: self.redraw())
+        with gui.add_folder("motion"):
+            self.arrows = gui.add_checkbox("velocity arrows", False)
+            self.accel = gui.add_checkbox("acceleration arrows", False)
+            names = [st.tree.names[i] for i in st.geometry()["bodies"]]
+            self.arrow_body = gui.add_dropdown("arrows of", [_ALL, *names])
+            self.rates = {}
+            for s in st.sliders:
+                u = 1.0 if s.kind == "R" else st.scale
+                self.rates[s.name] = gui.add_slider(f"rate {s.name}", -2 * u, 2 * u, u / 100, u)
+            for h in (self.arrows, self.accel, self.arrow_body, *self.rates.values()):
+                h.on_update(lambda _e: self.redraw())
+
+    def _camera(self) -> None:
+        g = self.state.geometry()
+        pts = np.concatenate([g["links"].reshape(-1, 3), g["origins"]])
+        lo, hi = pts.min(0), pts.max(0)
+        centre, r = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.5 * self.state.scale)
+        self.server.scene.set_up_direction("+z")
+        cam = self.server.initial_camera
+        cam.look_at = tuple(centre)
+        planar = hi[2] - lo[2] < 1e-9 * self.state.scale            # drawn in the xy plane: look from above
+        direction = np.array([0.0, -0.35, 1.0]) if planar else np.array([0.45, -0.8, 0.55])
+        cam.position = tuple(centre + 2.6 * r * direction / np.linalg.norm(direction))
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_slider(self, name: str) -> None:
+        value = float(self.sliders[name].value)
+        if value != self.state.inputs.get(name):          # not an echo of the state's own value
+            self.move({name: value}, sync_sliders=False)
+
+    def move(self, values, *, sync_sliders: bool = True) -> bool:
+        """Set inputs as the sliders would (True when the pose follows), redraw, relist the modes."""
+        with self._lock:
+            ok = self.state.set_inputs(values)
+            if sync_sliders:                              # the sliders show what was asked for
+                for n, v in values.items():
+                    if n in self.sliders:
+                        self.sliders[n].value = float(v)
+            self.redraw()
+        if self.state.closed:
+            self._list_modes_later()
+        return ok
+
+    def _on_mode(self) -> None:
+        if getattr(self._echo, "on", False) or not self.mode_list.value.startswith("mode "):
+            return
+        k = int(self.mode_list.value.split()[1]) - 1
+        with self._lock:
+            if k != self.state.mode_index():              # not an echo of the mode shown
+                self.state.select_mode(k)
+                self.redraw()
+
+    def _list_modes_later(self) -> None:
+        """List the modes at the current inputs in a thread (one at a time; again if the inputs moved)."""
+        def work():
+            if not self._modes_busy.acquire(blocking=False):
+                return
+            try:
+                while True:
+                    here = dict(self.state.inputs)
+                    found = self.state.modes()
+                    if here == self.state.inputs:
+                        break
+                if self.server is not None:                # not stopped meanwhile
+                    self._show_modes(found)
+            except Exception as e:   # noqa: BLE001 - a background search must not kill the server
+                if self.server is not None:
+                    self._set_status(f"mode search failed: {e}")
+            finally:
+                self._modes_busy.release()
+
+        threading.Thread(target=work, daemon=True, name="linkwork-modes").start()
+
+    def _show_modes(self, found) -> None:
+        k = self.state.mode_index()
+        options = [f"mode {i + 1}" for i in range(len(found))] or ["(none found)"]
+        if found and k is None:
+            options = ["(followed)", *options]
+        self._echo.on = True           # this thread's own settings call _on_mode back at once: not a pick
+        try:
+            self.mode_list.options = options
+            self.mode_list.value = options[0] if k is None else f"mode {k + 1}"
+        finally:
+            self._echo.on = False
+
+    # ------------------------------------------------------------------ the scene
+    def _put(self, key: str, add, arrays: dict, **kw) -> None:
+        """Add scene node ``key`` (``add(name, **arrays, **kw)``), or — when it exists with arrays of the
+        same shapes — update its arrays in place (no flicker while a slider is dragged)."""
+        h = self._nodes.get(key)
+        if h is not None and all(np.shape(getattr(h, a)) == np.shape(v) for a, v in arrays.items()):
+            for a, v in arrays.items():
+                setattr(h, a, v)
+            if "visible" in kw:
+                h.visible = kw["visible"]
+            return
+        self._drop(key)
+        self._nodes[key] = add(f"/mechanism/{key}", **arrays, **kw)
+
+    def _drop(self, key: str) -> None:
+        old = self._nodes.pop(key, None)
+        if old is not None:
+            old.remove()
+
+    def redraw(self) -> None:
+        """Draw the state's pose (links, joints, frames, arrows) and its status."""
+        with self._lock:
+            if self.server is None:
+                return
+            st, scene = self.state, self.server.scene
+            g, s = st.geometry(), st.scale
+            self._put("links", scene.add_line_segments, {"points": g["links"]}, colors=(60, 60, 60),
+                      thickness=0.012 * s)
+            if len(g["dashed"]):                          # distance constraints: the rods of SS pairs
+                self._put("rods", scene.add_line_segments, {"points": g["dashed"]}, colors=(70, 90, 170),
+                          thickness=0.008 * s)
+            else:
+                self._drop("rods")
+            colours = np.array([_JOINT_COLOURS.get(t, (44, 160, 44)) for t in g["joint_types"]], np.uint8)
+            self._put("joints", scene.add_point_cloud, {"points": g["joints"]}, colors=colours.reshape(-1, 3),
+                      point_size=0.05 * s, point_shape="circle", precision="float32")
+            b = g["bodies"]
+            self._put("frames", scene.add_batched_axes, {"batched_wxyzs": _wxyz(g["rotations"][b]),
+                                                         "batched_positions": g["origins"][b]},
+                      axes_length=0.12 * s, axes_radius=0.006 * s, visible=bool(self.frames.value))
+            self._set_status(self._draw_arrows())
+            self.redraws += 1
+
+    def _draw_arrows(self) -> str:
+        parts = [self._arrows("velocity", self.arrows.value, False, (150, 40, 200), "v", "s"),
+                 self._arrows("acceleration", self.accel.value, True, (230, 120, 20), "a", "s²")]
+        return "; ".join(p for p in parts if p)
+
+    def _arrows(self, key: str, on: bool, accelerations: bool, colour, sym: str, unit: str) -> str:
+        """Arrows x·τ (x = v or a of the chosen origins), one τ so that the longest is 0.3 of the scale."""
+        if not on:
+            self._drop(key)
+            return ""
+        body = self.arrow_body.value
+        try:
+            _, p, x = self.state.velocities({n: float(h.value) for n, h in self.rates.items()},
+                                            None if body == _ALL else [body], accelerations)
+        except (LinkworkError, np.linalg.LinAlgError) as e:
+            self._drop(key)
+            return f"no {key} here: {e}"
+        xmax = float(np.linalg.norm(x, axis=-1).max(initial=0.0))
+        s = self.state.scale
+        tau = 0.3 * s / xmax if xmax > 0 else 0.0
+        self._put(key, self.server.scene.add_arrows, {"points": np.stack([p, p + tau * x], 1)},
+                  colors=colour, shaft_radius=0.008 * s, head_radius=0.02 * s, head_length=0.04 * s)
+        return f"max |{sym}| = {xmax:.4g} (arrows drawn × {tau:.3g} {unit})"
+
+    def _set_status(self, extra: str = "") -> None:
+        st = self.state
+        text = ("ok" if st.ok else st.status) + (f"; {extra}" if extra else "")
+        self.status.content = f"status: {text}"
+
+    # ------------------------------------------------------------------ life
+    def stop(self) -> None:
+        """Stop the server (idempotent)."""
+        server, self.server = self.server, None          # callbacks and the mode search see it stopped
+        if server is not None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                server.stop()
+
+    def _repr_html_(self) -> str:        # a notebook shows the page inline
+        return f'<iframe src="{self.url}" width="100%" height="520" style="border:0"></iframe>'
+
+    def wait(self) -> None:
+        """Block until Ctrl-C (KeyboardInterrupt propagates after the server is stopped)."""
+        try:
+            while True:
+                time.sleep(0.5)
+        finally:
+            self.stop()
+
+
+def _in_notebook() -> bool:
+    ip = sys.modules.get("IPython")
+    return bool(ip and getattr(ip, "get_ipython", lambda: None)() is not None)
+
+
+def view(source, *, port: int = 8080, host: str = "127.0.0.1", open_browser: bool = False,
+         block: bool | None = None) -> Viewer:
+    """Serve an interactive viewer of ``source`` (a Model, a Mechanism, a file or shipped name).
+
+    ``block`` (default: yes, except in a notebook) waits until Ctrl-C, then stops the server;
+    otherwise the running :class:`Viewer` is returned (``viewer.stop()`` ends it; in a notebook
+    it displays as the page itself).  ``port=0`` takes a free port; ``open_browser`` opens the page.
+    """
+    v = Viewer(source, host=host, port=port)
+    if open_browser:
+        import webbrowser
+
+        webbrowser.open(v.url)
+    if block is None:
+        block = not _in_notebook()
+    if block:
+        v.wait()
+    return v

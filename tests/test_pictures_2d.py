@@ -1,0 +1,64 @@
+"""Pictures people keep (issue 11, item 2): a planar mechanism is drawn in 2-D in its own plane (``view="auto"``)
+or in the view asked for, labels name only the bodies the user named and sit off the markers and each
+other; the CLI's ``plot``/``animate --view``."""
+
+import numpy as np
+import pytest
+
+import linkwork as lw
+from linkwork import plot
+from linkwork.cli import main
+
+P3R = lw.mechanisms.planar_3r(1.0, 0.8, 0.5)
+
+
+def test_choose_view_finds_the_plane_or_keeps_3d():
+    assert plot.choose_view("auto", [[0, 0, 0], [1, 2, 0], [3, 1, 0]]) == (0, 1)
+    assert plot.choose_view("auto", [[0, 5, 0], [1, 5, 2]]) == (0, 2)
+    assert plot.choose_view("auto", [[0, 0, 0], [1, 2, 3]]) == (0, 1, 2)
+    assert plot.choose_view("auto", [[0, 0, 0], [1, 2, 1e-12]]) == (0, 1)      # rounding is flat
+    assert plot.choose_view("yz", [[0, 0, 0], [1, 2, 3]]) == (1, 2)
+    with pytest.raises(lw.InputError, match="view must be"):
+        plot.choose_view("top", [[0, 0, 0]])
+
+
+def test_labels_keep_off_markers_and_each_other():
+    anchors = np.array([[0.0, 0.0], [0.05, 0.0], [0.1, 0.0], [0.15, 0.0]])      # crowded
+    markers = np.array([[0.0, 0.0], [0.05, 0.0], [0.1, 0.0], [0.15, 0.0], [0.0, 0.3]])
+    at = plot.place_labels(anchors, markers, 0.1)
+    d = np.linalg.norm(at[:, None] - np.concatenate([markers, at])[None], axis=-1)
+    d[np.arange(4), len(markers) + np.arange(4)] = np.inf                        # a label and itself
+    assert np.all(np.linalg.norm(at - anchors, axis=1) == pytest.approx(0.1))    # each beside its anchor
+    assert d.min() >= 0.09 - 1e-12
+
+
+def _texts(fig):
+    return sorted(t.get_text() for t in fig.axes[0].texts)
+
+
+def test_planar_in_2d_spatial_in_3d_and_only_user_names():
+    fig = plot.draw(lw.kinematics(P3R, [0.3, 0.4, -0.2]))
+    assert fig.axes[0].name == "rectilinear" and _texts(fig) == ["link1", "link2", "link3", "tool"]
+    assert fig.axes[0].get_xlabel() == "x [m]" and fig.axes[0].get_ylabel() == "y [m]"
+    fig = plot.draw(lw.kinematics(P3R, [0.3, 0.4, -0.2]), view="3d")
+    assert fig.axes[0].name == "3d"
+    rps = lw.mechanisms.three_rps(0.7, 1.0)
+    sol = lw.solve(rps, {"l1": 1.2, "l2": 1.0, "l3": 0.8}, guess={"theta1": 1.2, "theta2": 1.3, "theta3": 0.2})
+    fig = plot.draw(sol.kinematics, loops=rps.compile())
+    names = _texts(fig)
+    assert fig.axes[0].name == "3d" and "platform" in names
+    assert all("__" not in n and not n.startswith("|") for n in names)          # no internal bodies
+    assert any("__" in n for n in sol.kinematics.model.names)                     # (there are some)
+
+
+def test_cli_plot_and_animate_views(tmp_path, capsys):
+    out = tmp_path / "a.png"
+    assert main(["plot", "four_bar", "--set", "theta2=0.8", "-o", str(out)]) == 0
+    assert out.stat().st_size > 5000
+    assert main(["plot", "ur5", "--q", "q2=-1", "--view", "xz", "-o", str(tmp_path / "b.png")]) == 0
+    traj = tmp_path / "t.csv"
+    traj.write_text("theta2\n" + "\n".join(f"{0.1 * k}" for k in range(6)) + "\n")
+    assert main(["animate", "four_bar", "--trajectory", str(traj), "-o", str(tmp_path / "c.gif"), "--quiet"]) == 0
+    assert (tmp_path / "c.gif").stat().st_size > 5000
+    assert main(["plot", "ur5", "--q", "q2=-1", "--view", "top", "-o", str(tmp_path / "d.png")]) == 2
+    assert "invalid choice" in capsys.readouterr().err
