@@ -18,7 +18,8 @@ and the last good pose (and its inputs) is kept.
 
 Slider ranges (:class:`Slider`): the model's joint limits where finite; otherwise ±π about 0
 for a revolute input (about its home value if that lies outside) and home ± s for a prismatic
-one, s the length scale (:func:`length_scale`; clipped at 0 when the home value is ≥ 0).
+one, s the length scale (:func:`linkwork.loops.ik.length_scale`: the chain's reach; clipped at 0 when the
+home value is ≥ 0).
 
 >>> import numpy as np
 >>> import linkwork as lw
@@ -42,6 +43,7 @@ import numpy as np
 from ..errors import InputError, LinkworkError
 from ..kinematics import Kinematics, kinematics
 from ..loops import LoopSolution, assembly_modes, follow, solve
+from ..loops.ik import length_scale
 from ..loops.loopmodel import output_frame
 from ..loops.solver import mode_keys
 from ..model import Model
@@ -67,19 +69,6 @@ class Slider:
     def step(self) -> float:
         """The slider's resolution: 1/1000 of its range."""
         return (self.upper - self.lower) / 1000.0
-
-
-def length_scale(model: Model) -> float:
-    """The tree's length scale s: the sum of |p_PJ| + |p_MB| over the bodies (the reach of a chain),
-    1 when every offset is zero.
-
-    >>> import linkwork as lw
-    >>> length_scale(lw.mechanisms.planar_3r(1.0, 2.0, 0.5))
-    3.5
-    """
-    s = float(np.linalg.norm(np.asarray(model.p_PJ, float), axis=-1).sum()
-              + np.linalg.norm(np.asarray(model.p_MB, float), axis=-1).sum())
-    return s if s > 0 and math.isfinite(s) else 1.0
 
 
 def as_viewable(source):
