@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 import linkwork as lw
-from linkwork import report
+from linkwork import progress, report
 from linkwork.cli import main
 
 from helpers import console_matches, doc_blocks, four_bar_pin
@@ -668,17 +668,16 @@ def test_sweep_grid_and_the_progress_bar(tmp_path, capsys):
         act = {k: float(r[k]) for k in ("l1", "l2", "l3")}
         sol = lw.solve(m, act, {"theta1": 1.2, "theta2": 1.3, "theta3": 0.2, "s1": [0.0, 0.8, 0.0]})
         np.testing.assert_allclose([float(r[f"platform.{c}"]) for c in "xyz"], sol.point("platform"), atol=1e-8)
-    # the bar itself: drawn only on a terminal
+    # the bar itself (linkwork.progress): drawn only on a terminal, never when quiet
     tty = io.StringIO()
     tty.isatty = lambda: True
-    bar = report.Progress(4, tty, label="x ")
-    for _ in range(4):
-        bar.update()
-    bar.close()
-    assert tty.getvalue().endswith("\rx [##############################] 100% 4/4\n")
+    with progress.bar(4, "x", stream=tty) as b:
+        for _ in range(4):
+            b.update()
+    assert "x" in tty.getvalue() and "4/4" in tty.getvalue()
     quiet = io.StringIO()
     quiet.isatty = lambda: True
-    report.Progress(4, quiet, enabled=False).update(2)
+    progress.bar(4, "x", enabled=False, stream=quiet).update(2)
     assert quiet.getvalue() == ""
 
 

@@ -11,7 +11,7 @@ functions here, which
   :func:`modes_text`, :func:`mobility_text`);
 * lay out symbolic expressions (:func:`vector_lines`, :func:`matrix_lines`);
 * write CSV files,
-  and show a progress bar (:class:`Progress`).
+  (progress bars: :mod:`linkwork.progress`).
 
 Every number in a document is in SI units (:data:`UNITS`): lengths in m, angles
 in rad, time in s.
@@ -28,7 +28,6 @@ import csv
 import importlib.metadata
 import json
 import math
-import sys
 import unicodedata
 from importlib import resources
 from typing import Iterable, Mapping, Sequence
@@ -41,7 +40,7 @@ __all__ = [
     "SCHEMA_ID", "SCHEMA_NAME", "SCHEMA_VERSION", "UNITS", "schema", "document", "to_json",
     "fmt", "table", "width", "rigid_entry", "point_entry", "coordinate_entry",
     "kinematics_text", "modes_text", "mobility_text", "vector_lines", "matrix_lines",
-    "write_csv", "Progress", "json_number", "wrap_terms", "supports_unicode", "package_version", "sweep_plot",
+    "write_csv", "json_number", "wrap_terms", "supports_unicode", "package_version", "sweep_plot",
     "equation_lines", "tidy", "ascii_text", "SUBSCRIPT",
 ]
 
@@ -578,33 +577,3 @@ def write_csv(path, header: Sequence[str], rows: Iterable[Sequence]) -> int:
     return n
 
 
-class Progress:
-    """A one-line progress bar on ``stream`` (stderr), shown only when it is a terminal and enabled.
-
-    >>> import io
-    >>> p = Progress(10, io.StringIO())          # not a terminal: silent
-    >>> p.update(5); p.close(); p.shown
-    False
-    """
-
-    def __init__(self, total: int, stream=None, enabled: bool = True, label: str = "", bar: int = 30):
-        self.total = max(int(total), 1)
-        self.stream = sys.stderr if stream is None else stream
-        isatty = getattr(self.stream, "isatty", lambda: False)
-        self.shown = bool(enabled and isatty())
-        self.label = label
-        self.bar = bar
-        self.done = 0
-
-    def update(self, n: int = 1) -> None:
-        self.done = min(self.total, self.done + n)
-        if self.shown:
-            k = int(self.bar * self.done / self.total)
-            self.stream.write(f"\r{self.label}[{'#' * k}{'.' * (self.bar - k)}] "
-                              f"{100 * self.done // self.total:3d}% {self.done}/{self.total}")
-            self.stream.flush()
-
-    def close(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()

@@ -311,7 +311,7 @@ class _Callback:
 
 
 def _progress(progress, N):
-    """An object with update(n)/close() from progress=True/False/a callable/a Progress-like object."""
+    """An object with update(n)/close() from progress=True/False/a callable (done, total)/a bar (update, close)."""
     if progress is True:
         return progress_bar(N, "linkwork.sweep", unit="sample")
     if progress is False or progress is None:
