@@ -1,6 +1,7 @@
 """Pictures people keep (issue 11, item 2): a planar mechanism is drawn in 2-D in its own plane (``view="auto"``)
 or in the view asked for, labels name only the bodies the user named and sit off the markers and each
-other; the CLI's ``plot``/``animate --view``."""
+other; the CLI's ``plot``/``animate --view``; MP4 animations (imageio-ffmpeg's ffmpeg) and the time
+histories of an animated trajectory, whose rates are checked against the exact velocity analysis."""
 
 import numpy as np
 import pytest
@@ -62,3 +63,36 @@ def test_cli_plot_and_animate_views(tmp_path, capsys):
     assert (tmp_path / "c.gif").stat().st_size > 5000
     assert main(["plot", "ur5", "--q", "q2=-1", "--view", "top", "-o", str(tmp_path / "d.png")]) == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_animate_mp4_and_the_time_histories_against_the_exact_rates(tmp_path, monkeypatch, capsys):
+    import imageio_ffmpeg
+
+    from linkwork.cli import commands_pictures
+    t = np.linspace(0.0, 1.0, 41)
+    theta2 = 0.5 + 0.8 * np.sin(2.0 * t)
+    traj = tmp_path / "t.csv"
+    traj.write_text("t,theta2\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(t, theta2)))
+    seen = {}
+    real = commands_pictures.plot.histories
+
+    def keep(path, tt, series, title=None):
+        seen.update(t=tt, series=series)
+        real(path, tt, series, title)
+    monkeypatch.setattr(commands_pictures.plot, "histories", keep)
+    out, hist = tmp_path / "a.mp4", tmp_path / "h.png"
+    assert main(["animate", "four_bar", "--trajectory", str(traj), "-o", str(out), "--histories", str(hist),
+                 "--quiet"]) == 0
+    frames, secs = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert frames == 41 and hist.stat().st_size > 10000
+    # the plotted rates (differences of the followed samples) against the library's exact velocity analysis
+    fb = lw.mechanisms.four_bar(4.0, 1.0, 3.0, 3.5)
+    qd_plot = seen["series"]["q̇ [rad/s, m/s]"]
+    for k in (5, 20, 35):
+        sol = lw.solve(fb, {"theta2": theta2[k]}, guess={"phi3": seen["series"]["q [rad, m]"]["phi3"][k],
+                                                         "theta4": seen["series"]["q [rad, m]"]["theta4"][k]})
+        mot = sol.motion({"theta2": 1.6 * np.cos(2.0 * t[k])})
+        for name in ("phi3", "theta4"):
+            assert abs(qd_plot[name][k] - float(mot.qd[name])) < 2e-3 * (1 + abs(float(mot.qd[name]))), name
+    assert "h.png: q, q̇, q̈ of 3 coordinates" in capsys.readouterr().out

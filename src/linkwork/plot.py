@@ -5,8 +5,9 @@ each body is drawn as the segments parent origin → joint location → body
 origin, where the joint location is the joint frame's origin
 ``p_WP + R_WP p_PJ``.  Revolute joints are circles, prismatic joints squares,
 the ground a triangle; named frames are dots, and ``frames=True`` draws each
-body's x/y/z axes in red/green/blue.  :func:`animate` writes a GIF along a batch,
-:func:`sweep_plot` the histories or the workspace of a sweep (``linkwork sweep --plot``),
+body's x/y/z axes in red/green/blue; a planar mechanism is drawn in 2-D (:func:`choose_view`).
+:func:`animate` writes a GIF or MP4 along a batch, :func:`histories` the time histories of a
+trajectory, :func:`sweep_plot` the histories or the workspace of a sweep (``linkwork sweep --plot``),
 :func:`mode_count_map` how many real assembly modes there are over a 2-D slice of actuator space.
 
 >>> import linkwork as lw
@@ -26,7 +27,7 @@ from .errors import InputError
 from .kinematics import Kinematics
 from .points import point_kinematics
 
-__all__ = ["draw", "choose_view", "place_labels", "user_named", "VIEWS", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
+__all__ = ["draw", "histories", "choose_view", "place_labels", "user_named", "VIEWS", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
 
 
 def pyplot():
@@ -287,11 +288,13 @@ def save(fig, path) -> None:
 
 def animate(kin: Kinematics, path, fps: int = 15, frames: bool = False, title: str | None = None,
             loops=None, progress=None, view: str = "auto") -> None:
-    """Write a GIF animation (Pillow) of a batched result (T, nb, …); ``loops`` as in :func:`draw`;
-    ``progress(i, T)`` (if given) is called as frame i is drawn."""
+    """Write an animation of a batched result (T, nb, …): a GIF (Pillow) or, for a ``.mp4`` path, an
+    H.264 video through the ffmpeg that the ``imageio-ffmpeg`` package carries (the ``plot`` extra);
+    ``loops`` and ``view`` as in :func:`draw`; ``progress(i, T)`` (if given) is called as frame i is drawn."""
     plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
+    writer = _mp4_writer(fps) if str(path).lower().endswith(".mp4") else PillowWriter(fps=fps)
     if len(kin.batch_shape) != 1 or kin.batch_shape[0] < 2:
         raise InputError(f"animate needs a 1-D batch of at least 2 configurations, got batch {kin.batch_shape}")
     T = kin.batch_shape[0]
@@ -315,8 +318,49 @@ def animate(kin: Kinematics, path, fps: int = 15, frames: bool = False, title: s
         ax.set_title(f"{title + ' — ' if title else ''}{t + 1}/{T}")
 
     anim = FuncAnimation(fig, frame, frames=T, interval=1000 / fps)
-    anim.save(str(path), writer=PillowWriter(fps=fps), progress_callback=progress)
+    anim.save(str(path), writer=writer, progress_callback=progress)
     plt.close(fig)
+
+
+def _mp4_writer(fps: int):
+    """Matplotlib's FFMpegWriter on imageio-ffmpeg's ffmpeg binary (no system ffmpeg needed)."""
+    try:
+        import imageio_ffmpeg
+    except ImportError as e:
+        raise ImportError("MP4 output needs imageio-ffmpeg: pip install 'linkwork[plot]'") from e
+    import matplotlib
+    from matplotlib.animation import FFMpegWriter
+
+    matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+    return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+
+
+def histories(path, t, series: dict, title: str | None = None) -> None:
+    """Time histories of a trajectory, one panel per quantity: ``series`` maps a panel title with its unit
+    (e.g. ``"q [rad, m]"``) to {curve name: values (T,)} against ``t`` (T,) in s; written to ``path``
+    (png, svg, pdf).
+
+    >>> import numpy as np, tempfile, os
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     histories(os.path.join(d, "h.png"), t, {"q [rad]": {"theta1": np.sin(t)}})
+    ...     os.path.getsize(os.path.join(d, "h.png")) > 1000
+    True
+    """
+    plt = pyplot()
+    t = np.asarray(t, dtype=float)
+    fig, axes = plt.subplots(len(series), 1, figsize=(7, 2.2 * len(series) + 0.6), sharex=True, squeeze=False)
+    for ax, (label, curves) in zip(axes[:, 0], series.items()):
+        for name, y in curves.items():
+            ax.plot(t, np.asarray(y, dtype=float), lw=1.4, label=name)
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3, alpha=0.5)
+        if 1 < len(curves) <= 12:
+            ax.legend(fontsize=7, ncol=min(len(curves), 6), loc="best")
+    axes[-1, 0].set_xlabel("t [s]")
+    if title:
+        axes[0, 0].set_title(title)
+    save(fig, path)
 
 
 def sweep_plot(path, header: Sequence[str], rows: Sequence[Sequence[float]], swept: Sequence[str],

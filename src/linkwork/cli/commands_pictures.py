@@ -6,6 +6,7 @@ unwritable place or a folder is one error at once) and write it whole or not at 
 beside it, renamed when complete).
 
 >>> import argparse
+import contextlib
 >>> p = argparse.ArgumentParser(); configure_animate(p)
 >>> p.parse_args(["four_bar", "--trajectory", "t.csv", "-o", "a.gif"]).fps is None
 True
@@ -14,6 +15,7 @@ True
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 import numpy as np
 
@@ -89,7 +91,9 @@ def configure_animate(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="a .toml or .urdf mechanism file, or a shipped file's name")
     p.add_argument("--trajectory", required=True, metavar="CSV",
                    help="CSV with a header of actuated joint names (trees: coordinate names) and optionally t [s]")
-    p.add_argument("-o", "--output", required=True, metavar="GIF", help="the animation to write (.gif)")
+    p.add_argument("-o", "--output", required=True, metavar="GIF|MP4", help="the animation to write (.gif or .mp4)")
+    p.add_argument("--histories", metavar="PICTURE", help="also write the time histories q, q̇, q̈ of every "
+                   "coordinate (.png/.svg/.pdf; rates by differences of the followed samples)")
     p.add_argument("--fps", type=float, help="frames per second (default: real time from the t column, else 15)")
     p.add_argument("--guess", nargs="+", metavar="NAME=VALUE", help="starting values of passive coordinates")
     p.add_argument("--mode", type=int_arg, metavar="K", help="follow assembly mode K (numbered at the first row)")
@@ -105,13 +109,14 @@ def _trajectory(ctx, args, cols, T: int):
     names = ctx.input_names()
     if not ctx.closed:
         _tree_only(args)
-        return kinematics(ctx.tree, np.stack([np.array(cols[n]) for n in ctx.q_names], -1)), T
+        q = np.stack([np.array(cols[n]) for n in ctx.q_names], -1)
+        return kinematics(ctx.tree, q), T, q
     path = {n: np.array(cols[n]) for n in names}
     sol = follow(ctx.mech, path, guess(ctx, args, {n: v[0] for n, v in path.items()}))
     if sol.q_tree.shape[0] < 2:
         raise InputError(f"the path could be followed for {sol.q_tree.shape[0]} of {T} steps only; "
                          "nothing to animate")
-    return sol.kinematics, sol.q_tree.shape[0]
+    return sol.kinematics, sol.q_tree.shape[0], sol.q_tree
 
 
 #: the frame rates a GIF can carry (its frame delay is in hundredths of a second, at most 655.35 s)
@@ -129,21 +134,39 @@ def _fps(args, t) -> float:
     return fps
 
 
+def _histories(ctx, q, t, fps: float, path, title: str) -> None:
+    """The trajectory's q, q̇, q̈ against time (rates by second-order differences of the samples)."""
+    t = np.arange(len(q)) / fps if t is None else np.asarray(t[:len(q)], dtype=float)
+    if len(q) < 3 or np.any(np.diff(t) <= 0):
+        raise InputError("--histories needs at least 3 rows at increasing times")
+    qd = np.gradient(q, t, axis=0, edge_order=2)
+    qdd = np.gradient(qd, t, axis=0, edge_order=2)
+    names = list(ctx.q_names)
+    plot.histories(path, t, {"q [rad, m]": dict(zip(names, q.T)), "q̇ [rad/s, m/s]": dict(zip(names, qd.T)),
+                             "q̈ [rad/s², m/s²]": dict(zip(names, qdd.T))}, title)
+
+
 def run_animate(args: argparse.Namespace) -> int:
-    check_suffix(args.output, ("gif",), "-o")
-    with OutputFile(args.output, "-o") as out:                # claimed before anything is computed
+    check_suffix(args.output, ("gif", "mp4"), "-o")
+    if args.histories:
+        check_suffix(args.histories, ("png", "svg", "pdf"), "--histories")
+    with OutputFile(args.output, "-o") as out, \
+            (OutputFile(args.histories, "--histories") if args.histories else contextlib.nullcontext()) as hist:
         ctx = load(args.file)
         cols, t = read_csv(args.trajectory, ctx.input_names(), ctx.input_kinds, args.deg)
         T = len(next(iter(cols.values())))
         if T < 2:
             raise InputError(f"{args.trajectory}: an animation needs at least 2 rows, got {T}")
         with progress.bar(None, "following the path", enabled=not args.quiet and ctx.closed, tick=True):
-            kin, done = _trajectory(ctx, args, cols, T)
+            kin, done, q = _trajectory(ctx, args, cols, T)
         fps = _fps(args, t)
+        title = args.title if args.title is not None else ctx.name
+        if hist is not None:
+            hist.write(lambda path: _histories(ctx, q, t, fps, path, title))
         with progress.bar(done, "animate", enabled=not args.quiet, unit="frame") as bar:
-            out.write(lambda path: plot.animate(kin, path, fps=int(round(fps)), frames=args.frames,
-                                                title=args.title if args.title is not None else ctx.name,
+            out.write(lambda path: plot.animate(kin, path, fps=int(round(fps)), frames=args.frames, title=title,
                                                 loops=ctx.lm, progress=lambda i, n: bar.update(), view=args.view))
     print_text(f"wrote {args.output}: {done} frames at {int(round(fps))} frames/s"
-               + ("" if done == T else f" (the path was followed for {done} of {T} rows)") + "\n")
+               + ("" if done == T else f" (the path was followed for {done} of {T} rows)")
+               + (f"; {args.histories}: q, q̇, q̈ of {len(ctx.q_names)} coordinates" if args.histories else "") + "\n")
     return 0
