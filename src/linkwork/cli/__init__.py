@@ -24,6 +24,7 @@ linkwork 0.1.0
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import warnings
@@ -31,15 +32,6 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from ..report import package_version
-from . import commands_basic as basic
-from . import commands_codegen as codegen
-from . import commands_ik as ik
-from . import commands_loops as loops
-from . import commands_pictures as pictures
-from . import commands_sweep as sweeps
-from . import commands_symbolic as symbolic
-from . import commands_view as view_cmd
-from .loaded import URDF_OPTIONS, urdf_options
 from .common import EXIT_ERROR, MINUS, PROG, Parser, UsageError, dedupe, one_line, protect_values
 
 __all__ = ["Command", "COMMANDS", "build_parser", "main"]
@@ -47,44 +39,55 @@ __all__ = ["Command", "COMMANDS", "build_parser", "main"]
 
 @dataclass(frozen=True)
 class Command:
-    """A subcommand: ``configure(parser)`` adds its arguments, ``run(args) -> int`` runs it."""
+    """A subcommand: ``configure(parser)`` adds its arguments, ``run(args) -> int`` runs it — the functions
+    ``configure_<entry>`` and ``run_<entry>`` of ``linkwork.cli.<module>``, imported when the command is
+    used (``linkwork --help`` imports none of them)."""
 
     name: str
     help: str
-    configure: Callable[[argparse.ArgumentParser], None]
-    run: Callable[[argparse.Namespace], int]
+    module: str
+    entry: str
+
+    @property
+    def configure(self) -> Callable[[argparse.ArgumentParser], None]:
+        return getattr(importlib.import_module(f"{__name__}.{self.module}"), f"configure_{self.entry}")
+
+    @property
+    def run(self) -> Callable[[argparse.Namespace], int]:
+        return getattr(importlib.import_module(f"{__name__}.{self.module}"), f"run_{self.entry}")
 
 
 COMMANDS: list[Command] = [
     Command("demo", "the lecture's examples end to end: the planar 3R (symbolic and numeric), the 3-RPS, a picture",
-            basic.configure_demo, basic.run_demo),
+            "commands_basic", "demo"),
     Command("analyze", "pose, ω, v, α, a of every body and point of a tree for given q, q̇, q̈",
-            basic.configure_analyze, basic.run_analyze),
+            "commands_basic", "analyze"),
     Command("solve", "closed loops: the passive joints for given actuated ones, then every body's pose and motion",
-            loops.configure_solve, loops.run_solve),
+            "commands_loops", "solve"),
     Command("modes", "real assembly modes for given actuated values, numbered, with how they were found",
-            loops.configure_modes, loops.run_modes),
+            "commands_loops", "modes"),
     Command("mobility", "Grübler–Kutzbach and rank mobility, and what they mean",
-            basic.configure_mobility, basic.run_mobility),
+            "commands_basic", "mobility"),
     Command("symbolic", "closed-form pose, velocity and acceleration of a body, or the loop equations",
-            symbolic.configure_symbolic, symbolic.run_symbolic),
+            "commands_symbolic", "symbolic"),
     Command("codegen", "a body's kinematics as a standalone NumPy, Numba or C function (the CSE program)",
-            codegen.configure_codegen, codegen.run_codegen),
+            "commands_codegen", "codegen"),
     Command("plot", "draw the mechanism in 3D (bodies as links, joints marked) to a .png/.svg/.pdf",
-            pictures.configure_plot, pictures.run_plot),
+            "commands_pictures", "plot"),
     Command("animate", "an animation (.gif) along a trajectory of actuated inputs, following one assembly mode",
-            pictures.configure_animate, pictures.run_animate),
+            "commands_pictures", "animate"),
     Command("sweep", "sample inputs over ranges and write the outputs to a CSV (with a progress bar and plots)",
-            sweeps.configure_sweep, sweeps.run_sweep),
+            "commands_sweep", "sweep"),
     Command("ik", "inverse kinematics of a tree robot: the joint values that put a frame at a target pose",
-            ik.configure_ik, ik.run_ik),
+            "commands_ik", "ik"),
     Command("view", "an interactive 3-D viewer in the browser: a slider per actuated joint, loops solved live",
-            view_cmd.configure_view, view_cmd.run_view),
+            "commands_view", "view"),
 ]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with one subparser per entry of :data:`COMMANDS`."""
+def build_parser(only: str | None = "all") -> argparse.ArgumentParser:
+    """The top-level parser with one subparser per entry of :data:`COMMANDS`, each configured (its module
+    imported) when ``only`` is "all" or its name; the others are listed with their help only."""
     parser = Parser(prog=PROG, description="Position, velocity and acceleration of multi-body systems.")
     parser.add_argument("--version", action="version", version=f"{PROG} {package_version()}")
     parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
@@ -93,6 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for cmd in COMMANDS:
         p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help, parents=[common])
+        if only not in ("all", cmd.name):
+            continue
         cmd.configure(p)
         if any(a.dest == "file" for a in p._actions):            # a command that reads a model file
             p.add_argument("--rename", nargs="+", metavar="OLD=NEW",
@@ -113,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:
-        args = build_parser().parse_args(protect_values(argv))
+        args = build_parser(_command_of(argv)).parse_args(protect_values(argv))
     except UsageError as e:
         return _err(f"{e} (see '{PROG} --help')".replace(MINUS, "-"))
     except SystemExit as e:            # --help, --version
@@ -131,7 +136,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{PROG}: warning: {m}", file=sys.stderr)
 
 
+def _command_of(argv) -> str | None:
+    """The subcommand named in ``argv`` (the first word that is not an option), None when there is none."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def _run(args, debug: bool) -> int:
+    from .loaded import URDF_OPTIONS, urdf_options
     token = None
     try:
         if hasattr(args, "mimic"):

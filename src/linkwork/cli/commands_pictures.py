@@ -6,7 +6,6 @@ unwritable place or a folder is one error at once) and write it whole or not at 
 beside it, renamed when complete).
 
 >>> import argparse
-import contextlib
 >>> p = argparse.ArgumentParser(); configure_animate(p)
 >>> p.parse_args(["four_bar", "--trajectory", "t.csv", "-o", "a.gif"]).fps is None
 True
