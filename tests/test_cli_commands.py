@@ -788,7 +788,8 @@ def test_csv_errors_and_singularities(tmp_path, capsys, monkeypatch):
 def test_bad_input_in_a_subprocess(tmp_path):
     r = subprocess_run(["analyze", "planar_3r", "--q", "1", "2"], cwd=tmp_path)
     assert r.returncode == 2 and r.stdout == ""
-    assert r.stderr == "linkwork: error: --q: expected 3 values (theta1, theta2, theta3), got 2\n"
+    assert r.stderr == ("linkwork: error: --q: expected 3 values (theta1, theta2, theta3), got 2; or name=value pairs "
+                        "for some of them\n")
 
 
 # ============================================================== docs/cli.md
