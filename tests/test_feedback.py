@@ -91,13 +91,13 @@ def test_memoised_printer_prints_what_the_old_one_printed(unicode):
         kin = kinematics(tree, q, qd, qdd)
         b = len(tree.names) - 1
         for arr in (kin.R_WB[b], kin.p_WB[b], kin.v_WB_W[b], kin.a_WB_W[b], kin.alpha_WB_B[b]):
-            for e in report.tidy(arr).flat:
+            for e in symbolic.tidy(arr).flat:
                 assert symbolic.to_text(e, unicode) == old_text(e, unicode)
             for e in symbolic.compact(arr, q).flat:
                 assert symbolic.to_text(e, unicode) == old_text(e, unicode)
     # a mid-size raw form: the PUMA's wrist-centre orientation (3 joints), where the old printer is still quick
     tree, (q, qd, qdd), kin = puma()
-    for e in report.tidy(kin.R_WB[3]).flat:
+    for e in symbolic.tidy(kin.R_WB[3]).flat:
         assert symbolic.to_text(e, unicode) == old_text(e, unicode)
 
 
@@ -106,7 +106,7 @@ def test_puma_raw_forms_print_fast_and_mean_the_expression():
     """The PUMA's raw tip acceleration printed (it took minutes); the ASCII text read back by SymPy is
     the same function as the expression (an independent reference: SymPy's parser and evaluation)."""
     tree, (q, qd, qdd), kin = puma()
-    arr = report.tidy(kin.a_WB_W[-1])
+    arr = symbolic.tidy(kin.a_WB_W[-1])
     with hang_guard():
         t0 = time.perf_counter()
         text = [symbolic.to_text(e, unicode=False) for e in arr.flat]

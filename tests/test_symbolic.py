@@ -254,6 +254,32 @@ def test_latex(kin3r):
         S.latex(np.zeros((2, 2, 2)))
 
 
+@pytest.mark.parametrize("unit", [1.0, 1000.0])
+def test_display_drops_the_dh_twists_rounding_litter_in_any_units(unit):
+    """The PUMA's DH twists leave cos(π/2) = 6.1e-17 in the raw forms (and its products with lengths, ×1000
+    in millimetres): latex and to_text drop them; the tidied form is the same function (checked by
+    evaluation at random angles against the raw one) and equals the form of the model snapped at its
+    constants (codegen's snapped_model, an independent route)."""
+    import dataclasses
+
+    from linkwork.engines.programs import snapped_model
+
+    m = lw.mechanisms.puma560()
+    m = dataclasses.replace(m, p_PJ=unit * np.asarray(m.p_PJ), p_MB=unit * np.asarray(m.p_MB))
+    q, _, _ = S.joint_symbols(m)
+    raw = lw.kinematics(m, q).p_WB[-1]
+    assert any(abs(float(f)) < 1e-13 * unit for e in raw for f in e.atoms(sp.Float))   # the litter is there
+    tidy = S.tidy(raw)
+    assert all(abs(float(f)) > 1e-6 for e in tidy for f in e.atoms(sp.Float))
+    for text in (S.latex(raw), S.to_text(raw, unicode=False)):
+        assert "e-1" not in text and "10^{-1" not in text
+    f_raw, f_tidy = sp.lambdify(list(q), list(raw)), sp.lambdify(list(q), list(tidy))
+    for x in np.random.default_rng(4).uniform(-np.pi, np.pi, (5, 6)):
+        np.testing.assert_allclose(f_tidy(*x), f_raw(*x), rtol=0, atol=1e-14 * unit)
+    snapped = lw.kinematics(snapped_model(m, 1e-14), q).p_WB[-1]
+    assert all(S.tidy(sp.expand(a - b)) == 0 for a, b in zip(tidy, S.tidy(snapped)))   # up to rounding
+
+
 def test_to_text():
     s2, s23, s3 = sp.symbols("s2 s23 s3")
     assert S.to_text([l1 * s2 * thd[0], 0]) == "(l₁s₂θ̇₁, 0)"

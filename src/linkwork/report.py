@@ -41,7 +41,7 @@ __all__ = [
     "fmt", "table", "width", "rigid_entry", "point_entry", "coordinate_entry",
     "kinematics_text", "modes_text", "mobility_text", "vector_lines", "matrix_lines",
     "write_csv", "json_number", "wrap_terms", "supports_unicode", "package_version", "sweep_plot",
-    "equation_lines", "tidy", "ascii_text", "SUBSCRIPT",
+    "equation_lines", "ascii_text", "SUBSCRIPT",
 ]
 
 SCHEMA_NAME = "linkwork.result"
@@ -456,36 +456,6 @@ def mobility_text(doc: Mapping, unicode: bool = True, header: Sequence[str] = ()
 
 # ----------------------------------------------------------------------------- expressions
 SUBSCRIPT = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
-
-
-def tidy(x):
-    """For display: drop floating-point noise (|c| < 1e-12) and write whole floats (1.0) as integers.
-
-    >>> import sympy as sp
-    >>> l = sp.Symbol("l")
-    >>> tidy(1.0 * l + 5.5e-17 * l**2 + 0.25)
-    l + 0.25
-    """
-    import sympy
-
-    def one(e):
-        if not isinstance(e, sympy.Basic):
-            return e
-        rep = {}
-        for f in e.atoms(sympy.Float):
-            v = float(f)
-            if abs(v) < 1e-12:
-                rep[f] = sympy.Integer(0)
-            elif abs(v - round(v)) < 1e-12 * max(1.0, abs(v)):
-                rep[f] = sympy.Integer(round(v))
-        return e.xreplace(rep) if rep else e
-
-    if isinstance(x, np.ndarray):
-        out = np.empty(x.shape, dtype=object)
-        for idx, e in np.ndenumerate(x):
-            out[idx] = one(e)
-        return out
-    return one(x)
 
 
 def equation_lines(label: str, text: str, cols: int = 100) -> list[str]:

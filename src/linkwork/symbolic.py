@@ -9,6 +9,7 @@ what one does with such arrays afterwards:
 ``joint_symbols``   q, q̇, q̈ symbols named after ``model.q_names`` (θ₁, θ̇₁, θ̈₁)
 ``simplify``        exact trigonometric simplification, collected on the rates
 ``compact``         the slides' notation s₁₂ = sin(θ₁+θ₂), c₁₂₃ (display only)
+``tidy``            rounding litter dropped (cos(π/2) = 6.1e-17 → 0), whole floats as integers
 ``latex``           LaTeX; vectors and matrices as ``pmatrix``
 ``to_text``         one-line terminal text (Unicode θ̇₁, s₁₂ or plain ASCII)
 ``lambdify``        a NumPy function of the symbols that broadcasts over batches
@@ -44,7 +45,46 @@ from .errors import InputError, ModelError
 from .model import Model
 from .printers import NumpyCode
 
-__all__ = ["joint_symbols", "rate_names", "simplify", "compact", "latex", "show", "to_text", "lambdify"]
+__all__ = ["joint_symbols", "rate_names", "simplify", "compact", "tidy", "latex", "show", "to_text", "lambdify"]
+
+
+# -------------------------------------------------------------------------- tidy
+#: :func:`tidy`'s tolerance, relative to max(1, the largest |float| in the expression)
+TIDY_RTOL = 1e-12
+
+
+def _tidy_scalar(e):
+    if not isinstance(e, sympy.Basic):
+        return e
+    floats = e.atoms(sympy.Float)
+    if not floats:
+        return e
+    tol = TIDY_RTOL * max(1.0, max(abs(float(f)) for f in floats))
+    rep = {}
+    for f in floats:
+        v = float(f)
+        if abs(v) < tol:
+            rep[f] = sympy.Integer(0)
+        elif abs(v - round(v)) < TIDY_RTOL * max(1.0, abs(v)):
+            rep[f] = sympy.Integer(round(v))
+    return e.xreplace(rep) if rep else e
+
+
+def tidy(x):
+    """For display: floating-point litter dropped and whole floats (1.0) written as integers.
+
+    A float constant smaller than :data:`TIDY_RTOL` × max(1, the expression's largest float) is
+    rounding (cos(π/2) = 6.1e-17 in a DH twist, and its products with lengths): it becomes 0, in
+    metres or millimetres alike.  :func:`latex`, :func:`to_text` and :func:`compact` tidy what they
+    are given; to compute with the exact floats, do not tidy.
+
+    >>> l = sympy.Symbol("l")
+    >>> tidy(1.0 * l + 5.5e-17 * l**2 + 0.25)
+    l + 0.25
+    >>> tidy(250.0 * l + 5.5e-14 * l**2)                 # millimetres: the same litter, scaled
+    250*l
+    """
+    return _map(_tidy_scalar, x)
 
 
 # --------------------------------------------------------------------------- symbols
@@ -273,7 +313,7 @@ def compact(x, q, rates=None, method: str = "fourier"):
     """
     qs = _angle_symbols(q)
     pos = {s: i + 1 for i, s in enumerate(qs)}
-    simp = simplify(x, rates=rates, method=method)
+    simp = simplify(tidy(x), rates=rates, method=method)
     return _map(lambda e: _compact_scalar(e, pos), simp)
 
 
@@ -281,7 +321,7 @@ def compact(x, q, rates=None, method: str = "fourier"):
 def latex(x, **options) -> str:
     r"""LaTeX for an expression, or a ``pmatrix`` for a vector (a column) or a matrix.
 
-    ``options`` go to ``sympy.latex`` (e.g. ``mat_str="bmatrix"``).
+    ``options`` go to ``sympy.latex`` (e.g. ``mat_str="bmatrix"``).  The expression is :func:`tidy`-ed first.
 
     >>> import sympy as sp
     >>> th1d, l1 = sp.symbols("thetadot1 l1")
@@ -289,8 +329,10 @@ def latex(x, **options) -> str:
     \begin{pmatrix}0\\0\\\dot{\theta}_{1}\end{pmatrix}
     >>> print(latex([[l1, 0], [0, th1d]], mat_str="bmatrix"))
     \begin{bmatrix}l_{1} & 0\\0 & \dot{\theta}_{1}\end{bmatrix}
+    >>> print(latex(sympy.Float(6.123233995736766e-17) * th1d + l1))       # rounding litter: tidy
+    l_{1}
     """
-    arr, scalar = _as_array(x)
+    arr, scalar = _as_array(tidy(x))
     if scalar:
         return sympy.latex(arr[()], **options)
     if arr.ndim > 2:
@@ -434,7 +476,8 @@ def to_text(x, unicode: bool = True) -> str:
 
     With ``unicode`` the symbols print as SymPy's pretty printer names them (θ̇₁,
     s₁₂, l₁), powers as θ̇₁² and products by juxtaposition (``l₁s₂θ̇₁``); without,
-    it is SymPy's plain ``str``.  Matrices print row by row, ``((…), (…))``.
+    it is SymPy's plain ``str``.  Matrices print row by row, ``((…), (…))``; the expression is
+    :func:`tidy`-ed first.
 
     >>> import sympy as sp
     >>> l1, s2, th1d = sp.symbols("l1 s2 thetadot1")
@@ -443,7 +486,7 @@ def to_text(x, unicode: bool = True) -> str:
     >>> print(to_text(-l1 * th1d**2, unicode=False))
     -l1*thetadot1**2
     """
-    arr, scalar = _as_array(x)
+    arr, scalar = _as_array(tidy(x))
 
     def rec(a):
         if not isinstance(a, np.ndarray):

@@ -59,7 +59,7 @@ def _loop_lines(ctx, args, uni: bool) -> list:
     method = "trigsimp" if args.simplify in ("auto", "cse") else args.simplify
     with progress.bar(None, "simplifying the loop equations", enabled=not args.quiet, tick=True) as b:
         b.set(method)
-        rows = report.tidy(Phi if method == "none" else symbolic.simplify(Phi, method=method))
+        rows = symbolic.tidy(Phi if method == "none" else symbolic.simplify(Phi, method=method))
     out = ["", f"Loop-closure equations Φ(q) = 0: {len(rows)} rows in the tree coordinates "
                f"{', '.join(ctx.q_names)} (actuated: {', '.join(ctx.actuated)})"]
     for k, (label, e) in enumerate(zip(ctx.lm.row_labels, rows), start=1):
@@ -121,7 +121,7 @@ def _program_lines(d, args, uni: bool) -> list:
     import sympy
 
     from .. import symbolic
-    prog = [(s, report.tidy(e)) for s, e in d.program]
+    prog = [(s, symbolic.tidy(e)) for s, e in d.program]
     ops = d.count_ops()
     head = [f"  as a straight-line program (linkwork.codegen.derive): {len(prog)} assignments, {ops.after} operations "
             f"({ops.before} written out); s1 = sin(q1), t_k: shared subterms"]
@@ -187,7 +187,7 @@ def _body_lines(ctx, args, uni: bool) -> list:
                            "list".replace("…", "..." if not uni else "…"))
         for sym_name, what, arr in quants:
             bar.set(f"{method} {sym_name}")
-            arr = report.tidy(arr if method in ("none", "cse") else symbolic.compact(arr, q, method=method))
+            arr = symbolic.tidy(arr if method in ("none", "cse") else symbolic.compact(arr, q, method=method))
             out += ["", what] + _quantity_lines(sym_name, arr, args.latex, uni)
             bar.update()
     return out
