@@ -25,7 +25,7 @@ from sympy.printing.pretty.pretty_symbology import pretty_use_unicode
 from sympy.printing.str import StrPrinter
 
 import linkwork as lw
-from linkwork import progress, report, symbolic
+from linkwork import plot, progress, report, symbolic
 from linkwork.cli import main
 from linkwork.cli.commands_symbolic import AUTO_CSE_OPS, choose_method
 from linkwork.kinematics import kinematics
@@ -369,3 +369,36 @@ def test_modes_and_animate_show_bars_on_a_terminal(monkeypatch, capsys, tmp_path
     assert main(["animate", "four_bar", "--trajectory", str(traj), "-o", str(tmp_path / "b.gif"), "--quiet"]) == 0
     assert fake3.getvalue() == ""
     capsys.readouterr()
+
+
+# ---------------------------------------------------------------- extras checked before any work
+@pytest.mark.parametrize("argv, hidden, needs", [
+    (["sweep", "planar_3r", "--range", "theta1=0:1:5", "-o", "s.csv", "--plot", "s.png"], "matplotlib", "matplotlib"),
+    (["plot", "planar_3r", "--q", "0", "0", "0", "-o", "p.png"], "matplotlib", "matplotlib"),
+    (["animate", "planar_3r", "--trajectory", "traj.csv", "-o", "a.mp4"], "imageio_ffmpeg", "imageio-ffmpeg"),
+])
+def test_a_missing_extra_is_named_before_anything_is_computed_or_written(argv, hidden, needs, tmp_path,
+                                                                      monkeypatch, capsys):
+    """Without the plot extra the command stops at once (exit 2, one line naming it): the model is never
+    loaded (a spy on the loader) and no output file appears."""
+    import linkwork.cli.loaded as loaded
+    from linkwork.cli import commands_pictures, commands_sweep
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "traj.csv").write_text("theta1,theta2,theta3\n0,0,0\n0.1,0,0\n")
+    calls = []
+
+    def spy(*a, **k):
+        calls.append(a)
+        return loaded.load(*a, **k)
+
+    for mod in (commands_sweep, commands_pictures):
+        monkeypatch.setattr(mod, "load", spy)
+    real = plot.installed
+    monkeypatch.setattr(plot, "installed", lambda m: m != hidden and real(m))
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needs in err and "linkwork[plot]" in err, err
+    assert calls == [] and sorted(p.name for p in tmp_path.iterdir()) == ["traj.csv"]
+    monkeypatch.setattr(plot, "installed", real)             # with the extra, the same command runs
+    assert main(argv) == 0 and calls

@@ -27,7 +27,35 @@ from .errors import InputError
 from .kinematics import Kinematics
 from .points import point_kinematics
 
-__all__ = ["draw", "histories", "choose_view", "place_labels", "user_named", "VIEWS", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
+__all__ = ["require", "installed", "draw", "histories", "choose_view", "place_labels", "user_named", "VIEWS", "segments", "closure_segments", "virtual_bodies", "animate", "save", "pyplot", "sweep_plot", "mode_count_map"]
+
+
+PLOT_HINT = "linkwork's pictures need matplotlib: pip install 'linkwork[plot]'"
+MP4_HINT = "MP4 output needs imageio-ffmpeg: pip install 'linkwork[plot]'"
+
+
+def require(mp4: bool = False) -> None:
+    """Raise the ImportError naming the plot extra now (before any work) when a picture could not be written.
+
+    Matplotlib is looked up, not imported (``importlib.util.find_spec``); ``mp4`` adds imageio-ffmpeg.
+
+    >>> require(mp4=True)                    # installed: nothing happens
+    """
+    if not installed("matplotlib"):
+        raise ImportError(PLOT_HINT)
+    if mp4 and not installed("imageio_ffmpeg"):
+        raise ImportError(MP4_HINT)
+
+
+def installed(module: str) -> bool:
+    """Whether ``module`` can be imported, found without importing it.
+
+    >>> installed("numpy"), installed("no_such_module_here")
+    (True, False)
+    """
+    import importlib.util
+
+    return importlib.util.find_spec(module) is not None
 
 
 def pyplot():
@@ -38,7 +66,7 @@ def pyplot():
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
     except ImportError as e:  # pragma: no cover - matplotlib is in the plot/test extras
-        raise ImportError("linkwork's pictures need matplotlib: pip install 'linkwork[plot]'") from e
+        raise ImportError(PLOT_HINT) from e
     return plt
 
 
@@ -327,7 +355,7 @@ def _mp4_writer(fps: int):
     try:
         import imageio_ffmpeg
     except ImportError as e:
-        raise ImportError("MP4 output needs imageio-ffmpeg: pip install 'linkwork[plot]'") from e
+        raise ImportError(MP4_HINT) from e
     import matplotlib
     from matplotlib.animation import FFMpegWriter
 

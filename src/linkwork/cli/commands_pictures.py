@@ -70,6 +70,7 @@ def _configuration(ctx, args):
 
 def run_plot(args: argparse.Namespace) -> int:
     check_suffix(args.output, ("png", "svg", "pdf"), "-o")
+    plot.require()
     with OutputFile(args.output, "-o") as out:                # claimed before anything is computed
         ctx = load(args.file)
         kin = _configuration(ctx, args)
@@ -149,6 +150,7 @@ def run_animate(args: argparse.Namespace) -> int:
     check_suffix(args.output, ("gif", "mp4"), "-o")
     if args.histories:
         check_suffix(args.histories, ("png", "svg", "pdf"), "--histories")
+    plot.require(mp4=args.output.lower().endswith(".mp4"))
     with OutputFile(args.output, "-o") as out, \
             (OutputFile(args.histories, "--histories") if args.histories else contextlib.nullcontext()) as hist:
         ctx = load(args.file)

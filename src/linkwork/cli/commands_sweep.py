@@ -23,7 +23,7 @@ import warnings
 
 import numpy as np
 
-from .. import progress, report
+from .. import plot, progress, report
 from ..errors import InputError
 from ..loops import follow
 from ..sweep import CHUNK_LOOP, CHUNK_TREE, sweep
@@ -74,6 +74,7 @@ def _check_flags(args) -> None:
         check_suffix(args.csv, ("csv",), "-o")
     if args.plot:
         check_suffix(args.plot, ("png", "svg", "pdf"), "--plot")
+        plot.require()                                   # the extra checked before anything is computed
     if args.chunk is not None and args.chunk < 1:
         raise InputError(f"--chunk must be at least 1, got {args.chunk}")
     if args.workers is not None and (args.scheduler != "local" or args.workers < 1):
