@@ -68,7 +68,7 @@ _NAMES = {
     "PointFrame": "platform", "angular_acceleration": "platform", "angular_velocity": "platform",
     "frame_from_points": "platform",
     "SweepResult": "sweep", "load_sweep": "sweep", "sweep": "sweep",
-    "Frame": "model", "Model": "model", "ModelBuilder": "model", "merge_fixed": "reduction",
+    "Frame": "model", "Model": "model", "ModelBuilder": "model", "merge_fixed": "reduction", "lock_joints": "reduction",
     "FrameKinematics": "points", "PointKinematics": "points", "frame_kinematics": "points",
     "point_kinematics": "points",
     "view": "viewer",     # the browser viewer (docs/viewer.md); viser is imported when a viewer starts
@@ -99,7 +99,7 @@ def __dir__():
 __all__ = [
     "backend", "codegen", "compiled", "engines", "fast", "framemotion", "joints", "notebook", "interop", "io",
     "loops", "mechanisms", "platform", "plot", "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf",
-    "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed",
+    "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed", "lock_joints",
     "jacobian", "jacobian_bias", "kinematics", "joint_vector",
     "Kinematics", "Model", "ModelBuilder", "Frame", "FrameMotion", "BodyState", "body_step",
     "PointKinematics", "FrameKinematics", "point_kinematics", "frame_kinematics",

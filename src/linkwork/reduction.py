@@ -1,4 +1,4 @@
-"""Model reduction: fold fixed joints away, turning fixed bodies into named frames.
+"""Model reduction: fold fixed joints away, turning fixed bodies into named frames; lock joints.
 
 A body on a ``"fixed"`` joint moves rigidly with its parent, so it need not be a
 body of the recursion at all: like Pinocchio, which turns the links of fixed URDF
@@ -47,10 +47,11 @@ import numpy as np
 
 from . import backend as bk
 from .errors import ModelError
+from .joints import joint_transform
 from .model import Frame, Model, frozen, stack_rows
 from .so3 import matvec
 
-__all__ = ["merge_fixed"]
+__all__ = ["merge_fixed", "lock_joints"]
 
 
 def _compose(R1, p1, R2, p2):
@@ -151,4 +152,62 @@ def merge_fixed(model: Model, keep=()) -> Model:
         q_names=tuple(model.q_names),
         q_limits=frozen(model.q_limits),
         frames=frames,
+    )
+
+
+def _lock_values(model: Model, values) -> dict:
+    """{coordinate column: value} of a mapping coordinate name -> real number; ModelError naming what is wrong."""
+    if not hasattr(values, "items"):
+        raise ModelError(f"lock_joints: values must map coordinate names to numbers, got {type(values).__name__}")
+    out = {}
+    for name, v in values.items():
+        k = model.q_position(name)
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+            raise ModelError(f"lock_joints: {name!r} needs a finite number (rad or length), got {v!r}")
+        out[k] = float(v)
+    return out
+
+
+def lock_joints(model: Model, values) -> Model:
+    """The model with the joints of the coordinates in ``values`` fixed at those values (rad or length).
+
+    Pinocchio's ``buildReducedModel``: the joint of a locked coordinate k on body i becomes ``"fixed"``
+    with its placement composed with its motion at that value, (R_PJ, p_PJ)[i] ← (R_PM, p_PM)(q_k)
+    (equations (J1)–(J3), :func:`linkwork.joints.joint_transform`); the other coordinates keep their order
+    and names, so for every q of the reduced model its poses, velocities and accelerations are those of
+    the full model at q with the locked values inserted and their rates zero.  The bodies stay (as
+    fixed bodies); :func:`merge_fixed` folds them away.  A name that is not a coordinate is a ModelError.
+
+    >>> import numpy as np, linkwork as lw
+    >>> m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
+    >>> r = lock_joints(m, {"theta2": np.pi / 2})
+    >>> r.q_names, r.joint_type[2]
+    (('theta1', 'theta3'), 'fixed')
+    >>> np.allclose(lw.kinematics(r, [0.3, 0.1]).p_WB, lw.kinematics(m, [0.3, np.pi / 2, 0.1]).p_WB)
+    True
+    """
+    if not isinstance(model, Model):
+        raise ModelError(f"lock_joints: model must be a linkwork Model, got {type(model).__name__}")
+    locked = _lock_values(model, values)
+    if not locked:
+        return model
+    R_PJ, p_PJ = list(model.R_PJ), list(model.p_PJ)
+    joint_type, q_index = list(model.joint_type), list(model.q_index)
+    for i in range(1, model.n_bodies):
+        k = model.q_index[i]
+        if model.joint_type[i] == "fixed" or k not in locked:
+            continue
+        v = locked[k]
+        R_PJ[i], p_PJ[i] = joint_transform(model.joint_type[i], model.R_PJ[i], model.p_PJ[i], model.axis_P[i],
+                                           model.rod_A[i], model.rod_B[i], model.rod_K[i],
+                                           c=np.cos(v), s=np.sin(v), d=v)
+        joint_type[i], q_index[i] = "fixed", -1
+    kept = [k for k in range(len(model.q_names)) if k not in locked]
+    renumber = {k: j for j, k in enumerate(kept)}
+    return Model(
+        names=model.names, parent=model.parent, joint_type=tuple(joint_type),
+        q_index=tuple(-1 if k < 0 else renumber[k] for k in q_index),
+        axis=model.axis, R_PJ=stack_rows(R_PJ), p_PJ=stack_rows(p_PJ), R_MB=model.R_MB, p_MB=model.p_MB,
+        has_post=model.has_post, q_names=tuple(model.q_names[k] for k in kept),
+        q_limits=frozen(np.asarray(model.q_limits)[kept].reshape(-1, 2)), frames=dict(model.frames),
     )

@@ -17,6 +17,7 @@ schema's (docs/json.md), filled from library results: bodies from the
 from __future__ import annotations
 
 import contextvars
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -31,6 +32,7 @@ from ..loops import assembly_modes
 from ..model import Model
 from ..platform import frame_of_points
 from ..points import point_kinematics
+from ..reduction import lock_joints
 from .common import values
 
 __all__ = ["Joint", "Loaded", "load", "state", "rigid", "point", "point_frame", "coordinates", "roles",
@@ -71,6 +73,7 @@ class Loaded:
     driven: dict = field(default_factory=dict)
     home: dict = field(default_factory=dict)
     n_distances: int = 0
+    locked: dict = field(default_factory=dict)          # --lock: coordinate -> the value it is fixed at
 
     @property
     def closed(self) -> bool:
@@ -107,6 +110,8 @@ class Loaded:
         if self.driven:
             parts.append(f"{len(self.driven)} driven distance(s)")
         what = f"closed loops ({'; '.join(parts)})" if self.closed else "a tree (no loops)"
+        if self.locked:
+            what += "; locked " + ", ".join(f"{n} = {v:.6g}" for n, v in self.locked.items())
         name = self.name if self.name == self.source else f"{self.name} ({self.source})"
         return f"{name}: {what}; {len(self.q_names)} coordinates"
 
@@ -148,22 +153,41 @@ def _from_mechanism(source: str, mech) -> Loaded:
 URDF_OPTIONS: contextvars.ContextVar = contextvars.ContextVar("linkwork_urdf_options", default=None)
 
 
-def urdf_options(rename_tokens, mimic) -> dict:
-    """``load_urdf`` keywords from ``--rename OLD=NEW …`` tokens and ``--mimic``."""
+def urdf_options(rename_tokens, mimic, lock_tokens=None) -> dict:
+    """``load_urdf`` keywords from ``--rename OLD=NEW …`` tokens and ``--mimic``, and the ``--lock NAME=VALUE``
+    tokens (``lock``: applied by :func:`load` after reading)."""
     rename = {}
     for t in rename_tokens or []:
         old, eq, new = t.partition("=")
         if not eq or not old.strip() or not new.strip():
             raise InputError(f"--rename {t!r}: expected OLD=NEW (a link's name in the file, then its body name)")
         rename[old.strip()] = new.strip()
-    return dict(rename=rename or None, mimic=mimic or "error")
+    for t in lock_tokens or []:
+        if "=" not in t:
+            raise InputError(f"--lock {t!r}: expected NAME=VALUE (a joint coordinate and the value it is fixed at, "
+                             "rad or length)")
+    return dict(rename=rename or None, mimic=mimic or "error", lock=list(lock_tokens or []))
+
+
+def _locked(model: Model, tokens) -> tuple:
+    """(the model with the ``--lock NAME=VALUE`` coordinates fixed (:func:`linkwork.lock_joints`), {name: value})."""
+    if not tokens:
+        return model, {}
+    fixed = values(tokens, model.q_names, {}, "--lock", partial=True)
+    return lock_joints(model, fixed), fixed
 
 
 def load(source: str) -> Loaded:
     """The mechanism of a .toml or .urdf file, or of a shipped file's bare name (``three_rps``); a URDF
-    is read with the running command's :data:`URDF_OPTIONS`."""
+    is read with the running command's :data:`URDF_OPTIONS` (and its ``--lock`` coordinates fixed)."""
+    opts = dict(URDF_OPTIONS.get() or {})
+    lock = opts.pop("lock", None)
     if Path(source).suffix.lower() == ".urdf" and not Path(source).is_dir():
-        return _from_model(source, Path(source).stem, load_urdf(Path(source), **(URDF_OPTIONS.get() or {})))
+        model, fixed = _locked(load_urdf(Path(source), **opts), lock)
+        return dataclasses.replace(_from_model(source, Path(source).stem, model), locked=fixed)
+    if lock:
+        raise InputError(f"--lock fixes joints of a URDF robot; {source} is a mechanism file: make the joint "
+                         "'fixed' in the file (or give its value with --q)")
     return _from_mechanism(source, load_mechanism(source))
 
 
