@@ -38,6 +38,8 @@ def test_library_lookups_suggest(call, words):
     (["analyze", "ur5", "--q", "0", "0", "0", "0", "0", "0", "--body", "lnk6"], "did you mean 'link6'?"),
     (["analyze", "ur5", "--q", "q1=0", "q2=0", "q3=0", "q4=0", "q5=0", "qq6=0"], "did you mean 'q6'?"),
     (["sweep", "planar_3r", "--range", "theta_1=0:1:3", "-o", "x.csv", "--quiet"], "did you mean 'theta1'?"),
+    (["codegen", "ur5", "--body", "link66"], "no body named 'link66'; did you mean 'link6'?"),
+    (["symbolic", "ur5", "--body", "lnk6", "--quiet"], "no body named 'lnk6'; did you mean 'link6'?"),
 ])
 def test_cli_lookups_suggest_in_one_line(argv, words, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -22,7 +22,7 @@ from pathlib import Path
 from .. import progress
 from ..errors import InputError
 from .common import OutputFile, check_suffix, print_text
-from .loaded import load
+from .loaded import load, one_body
 
 __all__ = ["configure_codegen", "run_codegen", "outputs_of", "WHAT"]
 
@@ -72,9 +72,7 @@ def run_codegen(args: argparse.Namespace) -> int:
         raise InputError(f"--name {args.name!r} is not an identifier")
     ctx = load(args.file)
     tree = ctx.tree
-    body = args.body or (ctx.bodies[-1] if ctx.bodies else None)
-    if body is None or body not in tree.names or body == "ground":
-        raise InputError(f"--body: no body named {body!r}; bodies are {', '.join(ctx.bodies)}")
+    body = one_body(ctx, args.body)
     outs = outputs_of(args.what)
     out_file = OutputFile(args.output, "-o") if args.output is not None else None
     try:

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..kinematics import kinematics
 from ..loops import constraint_equations
 from .common import print_text, use_unicode
-from .loaded import load
+from .loaded import load, one_body
 
 __all__ = ["configure_symbolic", "run_symbolic", "AUTO_CSE_OPS"]
 
@@ -158,10 +158,8 @@ class _Forms:
 def _body_lines(ctx, args, uni: bool) -> list:
     """The closed forms of one body: the tree's kinematics on the joint symbols, simplified (or as a program)."""
     from .. import symbolic
-    body = args.body or (ctx.bodies[-1] if ctx.bodies else None)
+    body = one_body(ctx, args.body)
     tree = ctx.tree
-    if body is None or body not in tree.names or body == "ground":
-        raise InputError(f"--body: no body named {body!r}; bodies are {', '.join(ctx.bodies)}")
     only = args.only or ["pose", "velocity", "acceleration"]
     q, qd, qdd = symbolic.joint_symbols(tree)
     need_v = "velocity" in only or "acceleration" in only

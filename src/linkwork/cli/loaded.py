@@ -252,6 +252,15 @@ def _selection(ctx: Loaded, bodies, points):
     return sb, sp, sf
 
 
+def one_body(ctx: Loaded, body: str | None) -> str:
+    """The body of ``--body`` (default: the last one) of the tree; an InputError with a "did you mean"."""
+    body = body or (ctx.bodies[-1] if ctx.bodies else None)
+    if body is None or body not in ctx.tree.names or body == "ground":
+        raise InputError(f"--body: no body named {body!r}{did_you_mean(body or '', ctx.bodies)}; bodies are "
+                         f"{', '.join(ctx.bodies) or '(none)'}")
+    return body
+
+
 def state(ctx: Loaded, kin, frame: str, bodies, points) -> dict:
     """The ``frame``, ``bodies``, ``points`` and ``point_frames`` sections of a document."""
     sb, sp, sf = _selection(ctx, bodies, points)
