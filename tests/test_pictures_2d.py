@@ -96,3 +96,31 @@ def test_animate_mp4_and_the_time_histories_against_the_exact_rates(tmp_path, mo
         for name in ("phi3", "theta4"):
             assert abs(qd_plot[name][k] - float(mot.qd[name])) < 2e-3 * (1 + abs(float(mot.qd[name]))), name
     assert "h.png: q, q̇, q̈ of 3 coordinates" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("unit", [1.0, 1000.0])
+def test_a_planar_workspace_is_drawn_in_2d_and_a_spatial_one_in_3d(tmp_path, unit):
+    """sweep_plot's workspace: points in a plane z = c (in m or mm; unassembled samples nan) in 2-D over the
+    other two axes, equal scales; points off every plane in 3-D; one swept input: the identically-zero z
+    column left out and the input's unit on the axis."""
+    rng = np.random.default_rng(0)
+    a, b = rng.uniform(0, 1, (2, 200))
+    header = ["a", "b", "P.x", "P.y", "P.z"]
+    planar = np.stack([a, b, unit * np.cos(a), unit * np.sin(b), np.full(200, 0.3 * unit)], -1)
+    planar[:7, 2:] = np.nan
+    fig = plot.sweep_plot(tmp_path / "w.png", header, planar, ["a", "b"], ["P"], "five")
+    assert fig.axes[0].name == "rectilinear" and fig.axes[0].get_xlabel() == "x [m]" and \
+        fig.axes[0].get_ylabel() == "y [m]"
+    np.testing.assert_allclose(fig.axes[0].collections[0].get_offsets()[7:], planar[7:, 2:4])
+    side = planar[:, [0, 1, 4, 2, 3]]                        # the plane x = c: drawn over y and z
+    fig = plot.sweep_plot(tmp_path / "s.png", header, side, ["a", "b"], ["P"])
+    assert (fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()) == ("y [m]", "z [m]")
+    spatial = planar.copy()
+    spatial[:, 4] = unit * a * b
+    assert plot.sweep_plot(tmp_path / "3.png", header, spatial, ["a", "b"], ["P"]).axes[0].name == "3d"
+    history = np.c_[a, np.cos(a), np.sin(a), np.zeros(200)]
+    fig = plot.sweep_plot(tmp_path / "h.png", ["a", "P.x", "P.y", "P.z"], history, ["a"], ["P"], units={"a": "rad"})
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["P.x", "P.y"]
+    assert fig.axes[-1].get_xlabel() == "a [rad]"
+    for f in ("w.png", "s.png", "3.png", "h.png"):
+        assert (tmp_path / f).stat().st_size > 5000

@@ -391,44 +391,75 @@ def histories(path, t, series: dict, title: str | None = None) -> None:
     save(fig, path)
 
 
+def _flat_axis(points: np.ndarray) -> int | None:
+    """The coordinate (0, 1, 2) in which every point of ``points`` (n, 3) has one value (a planar output's
+    workspace), relative to the points' extent; None when there is none."""
+    span = np.ptp(points, axis=0) if len(points) else np.zeros(3)
+    flat = np.flatnonzero(span <= 1e-9 * max(float(span.max(initial=0.0)), 1e-300))
+    return int(flat[-1]) if len(flat) and span.max(initial=0.0) > 0 else None
+
+
+def _histories_panels(plt, data, col, header, swept: str, unit: str, title: str):
+    """One swept input: every output column against it; columns identically 0 (z of a planar output) left out."""
+    x = data[:, col[swept]]
+
+    def cols(suffixes):
+        return [h for h in header if "." in h and h.rsplit(".", 1)[1] in suffixes and np.any(data[:, col[h]] != 0)]
+
+    groups = [("position [m]", cols(("x", "y", "z"))), ("velocity [m/s]", cols(("vx", "vy", "vz"))),
+              ("angular velocity [rad/s]", cols(("wx", "wy", "wz"))),
+              ("coordinates [rad or m]", [h for h in header if "." not in h and h != swept])]
+    groups = [(t, hs) for t, hs in groups if hs]
+    fig, axes = plt.subplots(len(groups), 1, figsize=(7, 2.6 * len(groups)), sharex=True, squeeze=False)
+    for ax, (t, hs) in zip(axes[:, 0], groups):
+        for h in hs:
+            ax.plot(x, data[:, col[h]], label=h)
+        ax.set_ylabel(t)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=3, loc="best")
+    axes[-1, 0].set_xlabel(f"{swept} [{unit}]" if unit else swept)
+    if title:
+        axes[0, 0].set_title(title)
+    return fig
+
+
 def sweep_plot(path, header: Sequence[str], rows: Sequence[Sequence[float]], swept: Sequence[str],
-               outputs: Sequence[str], title: str = "") -> None:
+               outputs: Sequence[str], title: str = "", units=None):
     """Plot a sweep: with one swept input, every output column against it (positions, velocities,
-    the coordinates); with several, the outputs' positions as a 3D point cloud (the workspace)."""
+    the coordinates; ``units`` {input: "rad" or "m"} labels its axis); with several, the outputs'
+    positions (the workspace) — in 2-D when they all lie in a plane x, y or z = const (a planar
+    output), else as a 3-D point cloud.  Returns the (closed) figure."""
     plt = pyplot()
     data = np.asarray(rows, dtype=float).reshape(-1, len(header))
     col = {h: i for i, h in enumerate(header)}
     if len(swept) == 1:
-        x = data[:, col[swept[0]]]
-        groups = [("position [m]", [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("x", "y", "z")]),
-                  ("velocity [m/s]", [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("vx", "vy", "vz")]),
-                  ("angular velocity [rad/s]",
-                   [h for h in header if "." in h and h.rsplit(".", 1)[1] in ("wx", "wy", "wz")]),
-                  ("coordinates [rad or m]", [h for h in header if "." not in h and h != swept[0]])]
-        groups = [(t, hs) for t, hs in groups if hs]
-        fig, axes = plt.subplots(len(groups), 1, figsize=(7, 2.6 * len(groups)), sharex=True, squeeze=False)
-        for ax, (t, hs) in zip(axes[:, 0], groups):
-            for h in hs:
-                ax.plot(x, data[:, col[h]], label=h)
-            ax.set_ylabel(t)
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7, ncol=3, loc="best")
-        axes[-1, 0].set_xlabel(swept[0])
-        if title:
-            axes[0, 0].set_title(title)
+        fig = _histories_panels(plt, data, col, header, swept[0], (units or {}).get(swept[0], ""), title)
     else:
-        fig = plt.figure(figsize=(6, 6))
-        ax = fig.add_subplot(projection="3d")
         c = data[:, col[swept[0]]]
-        for o in outputs:
-            ax.scatter(data[:, col[f"{o}.x"]], data[:, col[f"{o}.y"]], data[:, col[f"{o}.z"]], c=c, s=6,
-                       cmap="viridis", label=o)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
+        pts = {o: data[:, [col[f"{o}.x"], col[f"{o}.y"], col[f"{o}.z"]]] for o in outputs}
+        every = np.concatenate(list(pts.values()))
+        flat = _flat_axis(every[np.isfinite(every).all(axis=1)])     # samples that did not assemble are nan
+        fig = plt.figure(figsize=(6, 6))
+        if flat is None:
+            ax = fig.add_subplot(projection="3d")
+            for o, p in pts.items():
+                ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=c, s=6, cmap="viridis", label=o)
+            ax.set_zlabel("z [m]")
+            axes = (0, 1)
+        else:
+            ax = fig.add_subplot()
+            axes = tuple(k for k in range(3) if k != flat)
+            for o, p in pts.items():
+                sc = ax.scatter(p[:, axes[0]], p[:, axes[1]], c=c, s=6, cmap="viridis", label=o)
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.grid(True, alpha=0.3)
+            fig.colorbar(sc, ax=ax, shrink=0.8, label=swept[0])
+        ax.set_xlabel(f"{'xyz'[axes[0]]} [m]")
+        ax.set_ylabel(f"{'xyz'[axes[1]]} [m]")
         ax.set_title(f"{title + ': ' if title else ''}workspace over {', '.join(swept)} (colour: {swept[0]})")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+    return fig
 
 
 def mode_count_map(mechanism, ranges, fixed=None, ax=None, title: str | None = None, seed: int = 0):

@@ -67,6 +67,11 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _units(ctx, names) -> dict:
+    """{input name: "rad" or "m"} for the picture's axis labels."""
+    return {n: "m" if ctx.input_kinds.get(n) == "P" else "rad" for n in names}
+
+
 def _check_flags(args) -> None:
     if args.csv is None and args.out_dir is None:
         raise InputError("give -o CSV, --out-dir DIR, or both")
@@ -224,7 +229,8 @@ def _follow_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
     if stopped is not None:
         msg += f"; the path was followed for {stopped} of {N} samples"
     if args.plot:
-        args.plot_out.write(lambda path: report.sweep_plot(path, header, rows, rn, outputs, ctx.name))
+        args.plot_out.write(lambda path: report.sweep_plot(path, header, rows, rn, outputs, ctx.name,
+                                                                       _units(ctx, rn)))
         msg += f"; plotted to {args.plot}"
     print_text(msg.replace("…", "...") + "\n")
     return 0
@@ -279,7 +285,8 @@ def _chunked_sweep(args, ctx, ranges, fixed, qd, outputs, N: int) -> int:
         parts[-1] += f" (on {res.manifest.get('scheduler', args.scheduler)})"
     msg = "; ".join(parts)
     if args.plot:
-        args.plot_out.write(lambda path: report.sweep_plot(path, header, table, rn, outputs, ctx.name))
+        args.plot_out.write(lambda path: report.sweep_plot(path, header, table, rn, outputs, ctx.name,
+                                                                       _units(ctx, rn)))
         msg += f"; plotted to {args.plot}"
     print_text(msg.replace("…", "...") + "\n")
     return 0
