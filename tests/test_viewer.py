@@ -365,6 +365,8 @@ def test_a_headless_browser_moves_a_slider_and_sees_the_mechanism_move():
         page("Page.navigate", url=v.url)
         _until(lambda: page.js("document.querySelectorAll('[role=slider]').length") >= 2, 40, "the sliders")
         _until(lambda: page.js("!!document.querySelector('canvas')"), 20, "the 3-D canvas")
+        # the play panel's three time-history plots (inputs, passive q, |v|) are uPlot charts on the page
+        _until(lambda: page.js("document.querySelectorAll('.uplot').length") >= 3, 20, "the history plots")
         # toasts (e.g. 'software WebGL') come and go by themselves: hide them so they do not count as change
         page.js("document.head.insertAdjacentHTML('beforeend', "
                 "'<style>.mantine-Notifications-root{display:none!important}</style>'); 1")
@@ -412,3 +414,169 @@ def test_a_headless_browser_moves_a_slider_and_sees_the_mechanism_move():
             except subprocess.TimeoutExpired:
                 proc.kill()
         shutil.rmtree(profile, ignore_errors=True)
+
+
+# ============================================================== playing a trajectory
+def _tree_point_speed_fd(st, q_of_t, t, dt, body):
+    """Central difference in t of the body origin's position from lw.kinematics (the reference)."""
+    i = st.tree.names.index(body)
+    p = [np.asarray(lw.kinematics(st.tree, q_of_t(t + s * dt)).p_WB, float)[i] for s in (1, -1)]
+    return (p[0] - p[1]) / (2 * dt)
+
+
+def test_a_play_of_a_tree_moves_q_along_the_sine_and_records_the_speed_of_the_tool():
+    st = ViewerState("ur5")
+    T, frac = 3.0, 0.25
+    tr = st.sine(period=T, fraction=frac)
+    amp = {s.name: frac * (s.upper - s.lower) / 2 for s in st.sliders}     # by hand, from the sliders
+    centre = {s.name: min(max(st.inputs[s.name], s.lower + amp[s.name]), s.upper - amp[s.name]) for s in st.sliders}
+    q_of_t = lambda t: np.array([centre[n] + amp[n] * math.sin(2 * math.pi * t / T) for n in st.input_names])
+    times = np.linspace(0.0, T, 13)
+    h = st.play(times, tr)
+    assert h.ok.all() and h.points == [st.tree.names[-1]] and h.passive == list(range(st.tree.nq))
+    np.testing.assert_allclose(h.q, [q_of_t(t) for t in times], atol=1e-12)
+    np.testing.assert_allclose(h.inputs, h.q, atol=0)
+    i = st.tree.names.index(h.points[0])
+    np.testing.assert_allclose(h.p[:, 0], [np.asarray(lw.kinematics(st.tree, q_of_t(t)).p_WB)[i] for t in times],
+                               atol=1e-12)
+    fd = np.array([_tree_point_speed_fd(st, q_of_t, t, 1e-5, h.points[0]) for t in times])
+    np.testing.assert_allclose(h.v[:, 0], fd, atol=1e-7)
+    np.testing.assert_allclose(h.speed[:, 0], np.linalg.norm(fd, axis=1), atol=1e-7)
+    assert h.speed.max() > 0.1
+
+
+def test_a_play_without_rates_differences_the_trajectory_and_a_named_point_can_be_followed():
+    b = lw.ModelBuilder()
+    b.add_body("l1", "ground", "R", q_name="j1", axis=(0, 0, 1))
+    b.add_body("l2", "l1", "R", q_name="j2", xyz=(1.0, 0, 0), axis=(0, 0, 1))
+    b.add_frame("tip", "l2", xyz=(0.7, 0.2, 0.0))
+    st = ViewerState(b.build())
+    assert st.point_names() == ["tip"]
+    q_of_t = lambda t: {"j1": 0.3 * t, "j2": 1.0 - 0.5 * t * t}              # a plain function: no .rates
+    times = np.linspace(0.0, 1.0, 5)
+    h = st.play(times, q_of_t, points=["tip", "l2"])
+    for k, t in enumerate(times):                  # tip by hand: planar 2R with a point (0.7, 0.2) on link 2
+        a, c = 0.3 * t, 1.0 - 0.5 * t * t
+        ad, cd = 0.3, -t
+        p = np.array([math.cos(a) + 0.7 * math.cos(a + c) - 0.2 * math.sin(a + c),
+                      math.sin(a) + 0.7 * math.sin(a + c) + 0.2 * math.cos(a + c), 0.0])
+        v = np.array([-math.sin(a) * ad - (0.7 * math.sin(a + c) + 0.2 * math.cos(a + c)) * (ad + cd),
+                      math.cos(a) * ad + (0.7 * math.cos(a + c) - 0.2 * math.sin(a + c)) * (ad + cd), 0.0])
+        np.testing.assert_allclose(h.p[k, 0], p, atol=1e-12)
+        np.testing.assert_allclose(h.v[k, 0], v, atol=1e-8)          # the rates by central differences
+    with pytest.raises(lw.errors.InputError, match="no body or named point nowhere"):
+        st.velocities({}, ["nowhere"])
+
+
+def test_a_play_of_closed_loops_follows_the_loops_and_its_speed_is_the_derivative_of_the_poses():
+    st = ViewerState("three_rps")
+    T = 4.0
+    tr = st.sine(period=T)
+    dt = 1e-3
+    times = 0.7 + dt * np.arange(-6, 7)
+    h = st.play(times, tr, points=["S1", "platform"])
+    assert h.ok.all() and set(h.passive).isdisjoint(int(c) for c in st.lm.actuated) and len(h.passive) > 0
+    np.testing.assert_allclose(h.inputs, [[tr(t)[n] for n in h.input_names] for t in times], atol=1e-12)
+    for q in h.q:
+        assert float(np.abs(lw.constraints(st.mechanism, q)).max()) < 1e-9
+    fd = (h.p[2:] - h.p[:-2]) / (2 * dt)                       # central differences of the played poses
+    np.testing.assert_allclose(h.v[1:-1], fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+    assert np.abs(h.v).max() > 0.01
+
+
+def test_a_sweep_takes_one_input_from_its_lower_end_to_the_upper_and_back_on_one_mode():
+    st = ViewerState(four_bar(4.0, 1.0, 3.0, 3.5))
+    s = st.sliders[0]
+    start = branch(st)
+    h = st.play(np.linspace(0.0, 2.0, 41), st.sweep("theta2", period=2.0), points=["C"])
+    assert h.ok.all()
+    th = h.inputs[:, 0]
+    assert th[0] == pytest.approx(s.lower, abs=1e-6) and th[20] == pytest.approx(s.upper, abs=1e-6)
+    assert th[-1] == pytest.approx(s.lower, abs=1e-6) and np.all(np.diff(th[:21]) > 0)
+    for k in range(len(th)):                                   # pin C on the starting circuit all the way
+        d = {sg: np.abs(h.p[k, 0] - four_bar_pin(th[k], sg)).max() for sg in (1, -1)}
+        assert d[start] < 1e-9, (k, d)
+    with pytest.raises(lw.errors.InputError, match="no input named nope"):
+        st.sweep("nope", 1.0)
+    with pytest.raises(lw.errors.InputError, match="positive"):
+        st.sine(period=0.0)
+
+
+def test_the_viewer_plays_draws_the_history_and_stopping_leaves_no_thread():
+    v = Viewer("four_bar", port=0)
+    try:
+        v.period.value = 1.0
+        v.arrow_body.value = "point C"
+        ref = v.state.sine(1.0)                                # what the play will follow, from here
+        v.play.value = True
+        _until(lambda: len(v.history) >= 5, 30, "five samples of the play")
+        v.play.value = False                                   # the box again: the thread ends
+        assert v._player is None and not any(t.name == "linkwork-play" for t in __import__("threading").enumerate())
+        rows, st = v.history, v.state
+        assert v.sliders["theta2"].value == st.inputs["theta2"] == rows[-1]["inputs"][0]   # the slider moved along
+        assert all(r["ok"] for r in rows) and np.diff([r["t"] for r in rows]).min() > 0
+        np.testing.assert_allclose([r["inputs"][0] for r in rows], [ref(r["t"])["theta2"] for r in rows], atol=1e-12)
+        t, *series = v.plots["q"].data
+        assert len(t) == len(rows) and len(series) == len(st.passive_coordinates())
+        np.testing.assert_allclose(np.array(series).T, np.array([r["q"] for r in rows])[:, st.passive_coordinates()])
+        for r in rows:
+            assert float(np.abs(lw.constraints(st.mechanism, r["q"])).max()) < 1e-9
+        speed = []                                             # the speed plot: |v| of C at ȧ(t), by the state
+        for r in rows:
+            assert st.set_inputs({"theta2": r["inputs"][0]})
+            speed.append(np.linalg.norm(st.velocities(ref.rates(r["t"]), ["C"])[2][0]))
+        np.testing.assert_allclose(v.plots["speed"].data[1], speed, rtol=1e-9)
+        assert max(speed) > 0
+        v.duration.value = 0.4                                 # a duration: the play ends by itself
+        v.play.value = True
+        _until(lambda: v.play.value is False, 30, "the play to end after its duration")
+        assert max(r["t"] for r in v.history) <= 0.4 + 1e-9
+        v.duration.value = 0.0
+        v.play.value = True
+        _until(lambda: len(v.history) >= 2, 30, "a second play")
+    finally:
+        v.stop()                                               # stopping the server stops the play
+    assert not any(t.name == "linkwork-play" for t in __import__("threading").enumerate())
+
+
+# ============================================================== arrows of named points
+@pytest.mark.parametrize("source, rates, points", [
+    ("four_bar", {"theta2": 1.3}, ["B", "C"]),
+    ("three_rps", {"l1": 0.12, "l2": 0.10, "l3": -0.08}, ["S1", "S3"]),
+])
+def test_arrows_of_named_points_are_derivatives_of_their_positions(source, rates, points):
+    st = ViewerState(source)
+    assert set(points) <= set(st.point_names())
+    names, p, v = st.velocities(rates, points)
+    _, _, a = st.velocities(rates, points, accelerations=True)
+
+    def where(name):                                           # p_WB + R_WB p_BF, composed by hand
+        kin, f = st.kinematics(), st.tree.frames[name]
+        return np.asarray(kin.p_WB, float)[f.body] + np.asarray(kin.R_WB, float)[f.body] @ np.asarray(f.p_BF, float)
+
+    np.testing.assert_allclose(p, [where(n) for n in points], atol=1e-12)
+    h, a0 = 1e-4, dict(st.inputs)
+    ps, vs = [], []
+    for sgn in (1, -1):
+        assert st.set_inputs({n: a0[n] + sgn * h * r for n, r in rates.items()}), st.status
+        ps.append(np.array([where(n) for n in points]))
+        vs.append(st.velocities(rates, points)[2])
+    fd = (ps[0] - ps[1]) / (2 * h)
+    np.testing.assert_allclose(v, fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+    fd = (vs[0] - vs[1]) / (2 * h)
+    np.testing.assert_allclose(a, fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+    assert np.abs(v).max() > 0.01 and np.abs(a).max() > 0.001
+
+
+def test_the_arrows_list_offers_the_named_points():
+    v = Viewer("four_bar", port=0)
+    try:
+        assert {"point B", "point C"} <= set(v.arrow_body.options)
+        v.arrow_body.value = "point C"
+        v.arrows.value = True
+        _, _, vC = v.state.velocities({n: float(h.value) for n, h in v.rates.items()}, ["C"])
+        assert f"max |v| = {np.linalg.norm(vC):.4g}" in v.status.content
+        pts = np.asarray(v._nodes["velocity"].points)
+        np.testing.assert_allclose(pts[0, 0], v.state.solution.point("C"), atol=1e-6)   # float32 on the wire
+    finally:
+        v.stop()

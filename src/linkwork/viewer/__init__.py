@@ -10,6 +10,7 @@ modes, status; no browser needed), :mod:`~linkwork.viewer.app` the viser wiring 
 """
 
 from .app import INSTALL_HINT, Viewer, require_viser, view
-from .state import Slider, ViewerState, length_scale
+from .state import History, Slider, Trajectory, ViewerState, length_scale
 
-__all__ = ["ViewerState", "Slider", "length_scale", "Viewer", "view", "require_viser", "INSTALL_HINT"]
+__all__ = ["ViewerState", "Slider", "Trajectory", "History", "length_scale", "Viewer", "view", "require_viser",
+           "INSTALL_HINT"]

@@ -6,9 +6,18 @@ link between its joint frames (dark grey; a cut joint's two halves too), distanc
 (SS rods) as blue-grey bars, joints as markers (revolute blue, prismatic orange, others green), and — with
 *frames* — every body's x, y, z axes (red, green, blue).  The panel has one slider per input
 (:attr:`ViewerState.sliders`), *frames*, *velocity arrows* with one *rate* slider per input
-(rad/s, or length units/s; each starts at 1) and the body whose origin gets the arrow
-(default: all), and for closed loops the *assembly mode* list (filled in the background by
-:meth:`ViewerState.modes` at the current inputs) and a status line.
+(rad/s, or length units/s; each starts at 1) and the body origin or named point (``point C``) that
+gets the arrow (default: every body origin), and for closed loops the *assembly mode* list (filled in
+the background by :meth:`ViewerState.modes` at the current inputs) and a status line.
+
+*play* moves the inputs along a trajectory (:meth:`ViewerState.sine`: every input about its value,
+or :meth:`ViewerState.sweep` of one input over its slider range and back; period T) in a thread, one
+:meth:`ViewerState.play_step` (the sliders' own path: closed loops followed) per frame, and plots the
+time histories — the inputs, q (the passive coordinates of closed loops), |v| of the *arrows of*
+point (the last body for "all") — in uPlot panels; unticking *play*, the duration running out or
+:meth:`Viewer.stop` ends the thread (joined).  A URDF's visuals (:mod:`linkwork.viewer.meshes`) are
+scene nodes added once and moved with their bodies; *meshes* shows or hides them, and a file that
+cannot be drawn is a note on the status line.
 
 A velocity arrow is v_WB_W · τ from the body's origin, with one τ for all arrows chosen so
 that the longest is 0.3 of the length scale; the status line gives max |v|.  *acceleration arrows*
@@ -30,12 +39,18 @@ import time
 import numpy as np
 
 from ..errors import LinkworkError
+from .meshes import urdf_visuals, visual_mesh, visual_poses
 from .state import ViewerState
 
 __all__ = ["Viewer", "view", "require_viser", "INSTALL_HINT"]
 
 INSTALL_HINT = 'the viewer needs viser: pip install "linkwork[view]"'
 _ALL = "all bodies"
+_SINE = "sine (all inputs)"
+_PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
+            "#17becf")
+#: seconds between two samples of a play, and the most samples the history panel keeps
+_FRAME, _KEEP = 0.05, 600
 _JOINT_COLOURS = {"R": (31, 119, 180), "P": (255, 127, 14)}
 
 
@@ -78,8 +93,13 @@ class Viewer:
         self._modes_busy = threading.Lock()
         self._echo = threading.local()
         self._nodes: dict = {}
-        self.redraws = 0
+        self.redraws, self._mesh_note = 0, ""
+        self._stop_play = threading.Event()
+        self._player: threading.Thread | None = None
+        self.history: list = []                   # the samples of the last play (ViewerState.play_step rows)
         self._build_gui()
+        self._build_meshes()
+        self._build_play()
         self._camera()
         self.redraw()
         if self.state.closed:
@@ -115,7 +135,9 @@ class Viewer:
             self.arrows = gui.add_checkbox("velocity arrows", False)
             self.accel = gui.add_checkbox("acceleration arrows", False)
             names = [st.tree.names[i] for i in st.geometry()["bodies"]]
-            self.arrow_body = gui.add_dropdown("arrows of", [_ALL, *names])
+            self._arrow_names = {_ALL: None, **{n: n for n in names},
+                                 **{f"point {n}": n for n in st.point_names()}}
+            self.arrow_body = gui.add_dropdown("arrows of", list(self._arrow_names))
             self.rates = {}
             for s in st.sliders:
                 u = 1.0 if s.kind == "R" else st.scale
@@ -236,6 +258,7 @@ class Viewer:
             self._put("frames", scene.add_batched_axes, {"batched_wxyzs": _wxyz(g["rotations"][b]),
                                                          "batched_positions": g["origins"][b]},
                       axes_length=0.12 * s, axes_radius=0.006 * s, visible=bool(self.frames.value))
+            self._draw_meshes()
             self._set_status(self._draw_arrows())
             self.redraws += 1
 
@@ -249,10 +272,10 @@ class Viewer:
         if not on:
             self._drop(key)
             return ""
-        body = self.arrow_body.value
+        body = self._arrow_names.get(self.arrow_body.value)
         try:
             _, p, x = self.state.velocities({n: float(h.value) for n, h in self.rates.items()},
-                                            None if body == _ALL else [body], accelerations)
+                                            None if body is None else [body], accelerations)
         except (LinkworkError, np.linalg.LinAlgError) as e:
             self._drop(key)
             return f"no {key} here: {e}"
@@ -265,13 +288,141 @@ class Viewer:
 
     def _set_status(self, extra: str = "") -> None:
         st = self.state
-        text = ("ok" if st.ok else st.status) + (f"; {extra}" if extra else "")
+        text = ("ok" if st.ok else st.status) + (f"; {extra}" if extra else "") + self._mesh_note
         self.status.content = f"status: {text}"
+
+    # ------------------------------------------------------------------ playing a trajectory
+    def _build_play(self) -> None:
+        gui, st = self.server.gui, self.state
+        with gui.add_folder("play"):
+            self.trajectory = gui.add_dropdown("trajectory", [_SINE, *[f"sweep {n}" for n in st.input_names]])
+            self.period = gui.add_number("period T (s)", 4.0, min=0.1, max=600.0, step=0.1)
+            self.duration = gui.add_number("duration (s; 0: until stopped)", 0.0, min=0.0, max=3600.0, step=0.5)
+            self.play = gui.add_checkbox("play", False)
+            self.play.on_update(lambda _e: self.start_play() if self.play.value else self.stop_play())
+            ins, q = st.input_names, [st.tree.q_names[c] for c in st.passive_coordinates()]
+            self.plots = {"inputs": self._plot("q (every joint)" if not st.closed else "inputs", ins)}
+            if st.closed:
+                self.plots["q"] = self._plot("passive q", q)
+            self.plots["speed"] = self._plot("|v| of the point of 'arrows of'", ["|v|"])     # titled when played
+
+    def _plot(self, title: str, labels):
+        series = [{"label": "t (s)"}, *({"label": n, "stroke": _PALETTE[i % len(_PALETTE)], "width": 1.5}
+                                        for i, n in enumerate(labels))]
+        return self.server.gui.add_uplot(tuple(np.zeros(1) for _ in series), tuple(series), title=title,
+                                         scales={"x": {"time": False}}, aspect=1.6)   # t in seconds, not dates
+
+    def _trajectory(self):
+        st, T, name = self.state, float(self.period.value), self.trajectory.value
+        return st.sine(T) if name == _SINE else st.sweep(name[len("sweep "):], T)
+
+    def start_play(self) -> None:
+        """Play the chosen trajectory in a thread (ViewerState.play_step each frame) until :meth:`stop_play`,
+        the duration or :meth:`stop`; the history panel shows t -> inputs, q, |v| as it plays."""
+        with self._lock:
+            if self.server is None or (self._player is not None and self._player.is_alive()):
+                return
+            try:
+                traj = self._trajectory()
+            except LinkworkError as e:
+                self._set_status(f"cannot play: {e}")
+                return
+            self._stop_play.clear()
+            self.history = []
+            self._player = threading.Thread(target=self._play_loop, args=(traj, float(self.duration.value)),
+                                            daemon=True, name="linkwork-play")
+            self._player.start()
+
+    def stop_play(self) -> None:
+        """Stop a play and wait for its thread to end (idempotent)."""
+        self._stop_play.set()
+        player = self._player
+        if player is not None and player is not threading.current_thread():
+            player.join(timeout=60)
+        self._player = None
+
+    def _play_loop(self, traj, duration: float) -> None:
+        t0 = time.monotonic()
+        try:
+            while not self._stop_play.is_set():
+                t = time.monotonic() - t0
+                if duration > 0 and t > duration:
+                    break
+                with self._lock:
+                    if self.server is None:
+                        return
+                    point = self._arrow_names.get(self.arrow_body.value)
+                    row = self.state.play_step(traj, t, None if point is None else [point])
+                    row["point"] = point or self.state.default_point()
+                    self.history = [*self.history[-_KEEP + 1:], row]
+                    for n, x in zip(self.state.input_names, row["inputs"]):
+                        self.sliders[n].value = float(x)          # equal to the state's: no second move
+                    self.redraw()
+                    self._draw_history()
+                self._stop_play.wait(max(0.0, _FRAME - (time.monotonic() - t0 - t)))
+        except Exception as e:   # noqa: BLE001 - a play must not kill the server
+            if self.server is not None:
+                self._set_status(f"play stopped: {e}")
+        if self.server is not None and not self._stop_play.is_set():
+            self.play.value = False                              # ran its duration: the box unticks
+        if self.server is not None and self.state.closed:
+            self._list_modes_later()
+
+    def _draw_history(self) -> None:
+        """The history panel from :attr:`history`: inputs, q (passive ones for closed loops), |v|."""
+        rows = self.history
+        t = np.array([r["t"] for r in rows])
+        ins = np.array([r["inputs"] for r in rows], float).reshape(len(rows), -1)
+        self.plots["inputs"].data = (t, *ins.T)
+        if "q" in self.plots:
+            q = np.array([r["q"] for r in rows], float)[:, self.state.passive_coordinates()]
+            self.plots["q"].data = (t, *q.T)
+        self.plots["speed"].data = (t, np.array([np.linalg.norm(r["v"][0]) for r in rows]))
+        title = f"|v| of {rows[-1]['point']}" if rows else None
+        if title and self.plots["speed"].title != title:
+            self.plots["speed"].title = title
+
+    # ------------------------------------------------------------------ URDF visuals
+    def _build_meshes(self) -> None:
+        """One scene node per URDF visual (added once; :meth:`redraw` moves them), and the *meshes* box."""
+        self.visual_nodes, self._mesh_note, self.meshes = [], "", None
+        if self.state.urdf is None:
+            return
+        try:
+            visuals, notes = urdf_visuals(self.state.urdf, self.state.tree)
+        except LinkworkError as e:
+            visuals, notes = [], [str(e)]
+        R, p = visual_poses(self.state.kinematics(), visuals)
+        for i, vis in enumerate(visuals):
+            try:
+                mesh = visual_mesh(vis)
+            except LinkworkError as e:
+                notes.append(str(e))
+                continue
+            h = self.server.scene.add_mesh_trimesh(f"/mechanism/visuals/{i}", mesh, wxyz=_wxyz(R[i]),
+                                                   position=p[i])
+            self.visual_nodes.append((vis, h))
+        if notes:
+            self._mesh_note = f"; {notes[0]}" + (f" (and {len(notes) - 1} more)" if len(notes) > 1 else "")
+        if self.visual_nodes:
+            self.meshes = self.server.gui.add_checkbox("meshes", True)
+            self.meshes.on_update(lambda _e: self.redraw())
+
+    def _draw_meshes(self) -> None:
+        if not self.visual_nodes:
+            return
+        on = bool(self.meshes.value)
+        R, p = visual_poses(self.state.kinematics(), [v for v, _ in self.visual_nodes])
+        for (_, h), Ri, pi in zip(self.visual_nodes, R, p):
+            h.visible = on
+            if on:
+                h.wxyz, h.position = _wxyz(Ri), pi
 
     # ------------------------------------------------------------------ life
     def stop(self) -> None:
         """Stop the server (idempotent)."""
         server, self.server = self.server, None          # callbacks and the mode search see it stopped
+        self.stop_play()
         if server is not None:
             with contextlib.redirect_stdout(io.StringIO()):
                 server.stop()

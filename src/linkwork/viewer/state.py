@@ -12,6 +12,12 @@ mechanism, every coordinate of a tree) and the pose they give:
   :meth:`ViewerState.modes` lists the assembly modes at the current inputs
   (:func:`linkwork.assembly_modes`) and :meth:`ViewerState.select_mode` jumps to one.
 
+Playing a trajectory: :meth:`ViewerState.play` (times, a(t)) moves the inputs through
+:meth:`~ViewerState.set_inputs` at each time — :meth:`~ViewerState.sine` and :meth:`~ViewerState.sweep`
+make a(t) (a :class:`Trajectory`, with its rates ȧ(t)) — and returns the :class:`History`: t, the inputs,
+q of every tree coordinate, p, v and |v| of chosen body origins or named points (``tree.frames``;
+:meth:`~ViewerState.velocities` takes them too).
+
 An input that does not assemble, meets a singularity on the way or leaves the joint limits is
 not raised: :attr:`ViewerState.status` says why in one line, :attr:`ViewerState.ok` is False,
 and the last good pose (and its inputs) is kept.
@@ -36,6 +42,7 @@ import math
 import threading
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
@@ -49,7 +56,7 @@ from ..loops.solver import mode_keys
 from ..model import Model
 from ..plot import closure_segments, segments, virtual_bodies
 
-__all__ = ["Slider", "ViewerState", "length_scale", "as_viewable"]
+__all__ = ["Slider", "ViewerState", "Trajectory", "History", "length_scale", "as_viewable"]
 
 #: largest step of one followed sample, in radians (or lengths of the scale); follow halves below it
 FOLLOW_STEP = 0.1
@@ -86,8 +93,6 @@ def as_viewable(source):
 
 
 def _load(source: str):
-    from pathlib import Path
-
     from ..io import load_mechanism, load_urdf
 
     suffix = Path(source).suffix.lower()
@@ -105,12 +110,15 @@ class ViewerState:
     Attributes: ``name``, ``tree`` (the Model drawn), ``mechanism`` (None for a tree),
     ``closed``, ``sliders`` (one :class:`Slider` per input), ``scale`` (the length scale),
     ``inputs`` (name -> value of the pose shown), ``status`` ("" when the last request was
-    met), ``ok``.  Methods are thread-safe (one lock), as GUI callbacks run in threads.
+    met), ``ok``, ``urdf`` (the URDF file shown, or None).  Methods are thread-safe (one lock), as GUI callbacks run in threads.
     """
 
     def __init__(self, source, *, name: str | None = None):
         self.name, self.tree, self.mechanism = as_viewable(source)
         self.name = name or self.name
+        is_file = isinstance(source, str) or hasattr(source, "__fspath__")
+        #: the URDF file shown (its visuals are drawn: :mod:`linkwork.viewer.meshes`), else None
+        self.urdf = Path(source) if is_file and Path(source).suffix.lower() == ".urdf" else None
         self.closed = self.mechanism is not None
         self._lock = threading.RLock()
         self._modes: dict = {}
@@ -321,16 +329,167 @@ class ViewerState:
         return [i for i in range(1, self.tree.n_bodies)
                 if i not in skip or (i not in inner and not names[i].startswith("|"))]
 
+    def point_names(self) -> list:
+        """The model's named frames / points (``tree.frames``) on the bodies drawn: the extra entries of
+        the arrows' list (:meth:`velocities` takes them as it takes body names)."""
+        drawn = set(self._drawn_bodies())
+        return [n for n, f in self.tree.frames.items() if f.body in drawn]
+
     def velocities(self, rates: Mapping, bodies=None, accelerations: bool = False):
         """(names, p (k, 3), v (k, 3)): origin and velocity v_WB_W of the chosen bodies (default: every
         body drawn) at the given input rates (missing = 0) — or, with ``accelerations``, the classical
         acceleration a_WB_W in place of v, at those rates and q̈_a = 0 (so a = dv/dt along the path
-        a(t) = a + ȧ t).  Raises on a singular pose."""
+        a(t) = a + ȧ t).  A name may also be a named frame / point (:meth:`point_names`): its origin's
+        p, v, a (:func:`linkwork.frame_kinematics`).  Raises on a singular pose or an unknown name."""
         kin = self.kinematics(rates, accelerations)
         names = list(bodies) if bodies else [self.tree.names[i] for i in self._drawn_bodies()]
-        idx = [kin.index(n) for n in names]
-        return names, np.asarray(kin.p_WB, float)[idx], np.asarray(kin.a_WB_W if accelerations else kin.v_WB_W,
-                                                                      float)[idx]
+        unknown = [n for n in names if n not in self.tree.frames and n not in self.tree.names]
+        if unknown:
+            raise InputError(f"no body or named point {', '.join(map(str, unknown))}; the points are "
+                             f"{', '.join(self.point_names()) or '(none)'}")
+        p, x = [], []
+        for n in names:
+            if n in self.tree.frames:
+                fm = kin.frame(n)
+                p.append(fm.p_WF)
+                x.append(fm.a_WF_W if accelerations else fm.v_WF_W)
+            else:
+                i = kin.index(n)
+                p.append(kin.p_WB[i])
+                x.append((kin.a_WB_W if accelerations else kin.v_WB_W)[i])
+        return names, np.asarray(p, float).reshape(-1, 3), np.asarray(x, float).reshape(-1, 3)
+
+    # ------------------------------------------------------------------ playing a trajectory
+    def sine(self, period: float, fraction: float = 0.25) -> "Trajectory":
+        """Every input a_i(t) = c_i + A_i sin(2πt/T): A_i = ``fraction`` of its slider's half range, c_i the
+        current value moved inside [lower + A_i, upper − A_i]."""
+        amp = {s.name: fraction * (s.upper - s.lower) / 2 for s in self.sliders}
+        centre = {s.name: float(np.clip(self.inputs[s.name], s.lower + amp[s.name], s.upper - amp[s.name]))
+                  for s in self.sliders}
+        return Trajectory(centre, amp, period)
+
+    def sweep(self, name: str, period: float) -> "Trajectory":
+        """Input ``name`` from its slider's lower end to the upper and back in one period T
+        (a = m − h cos(2πt/T), m the middle, h the half range); the other inputs keep their values."""
+        s = next((s for s in self.sliders if s.name == name), None)
+        if s is None:
+            raise InputError(f"no input named {name}; the inputs are {', '.join(self.input_names)}")
+        half = 0.5 * (s.upper - s.lower) * (1 - 1e-9)              # a hair inside the ends (limits are closed)
+        centre = {**self.inputs, name: 0.5 * (s.lower + s.upper)}
+        return Trajectory(centre, {name: half}, period, phase=-math.pi / 2)
+
+    def play_step(self, inputs_of_t, t: float, points=None) -> dict:
+        """Move to ``inputs_of_t(t)`` (through :meth:`set_inputs`) and sample the pose: ``ok``, ``inputs``,
+        ``q`` (tree coordinates), and p, v of the ``points`` (default :meth:`default_point`) at the rates
+        ȧ(t) (``inputs_of_t.rates(t)`` when it has one, else central differences in t; v is NaN where the
+        pose is singular or the sample was not reached)."""
+        points = list(points) if points else [self.default_point()]
+        with self._lock:
+            ok = self.set_inputs(inputs_of_t(t))
+            try:
+                if not ok:                                 # the last good pose: not on the trajectory
+                    raise InputError(self.status)
+                _, p, v = self.velocities(_rates(inputs_of_t, t), points)
+            except (LinkworkError, np.linalg.LinAlgError):
+                kin = self.kinematics()
+                p = np.array([kin.frame(n).p_WF for n in points], float).reshape(-1, 3)
+                v = np.full_like(p, np.nan)
+            return {"t": float(t), "ok": ok, "inputs": [self.inputs[n] for n in self.input_names],
+                    "q": self.q_tree, "p": p, "v": v}
+
+    def play(self, times, inputs_of_t, points=None) -> "History":
+        """Play ``inputs_of_t`` (t -> {input: value}, e.g. :meth:`sine` / :meth:`sweep`) at ``times``:
+        the :class:`History` of the inputs, q and the chosen points' p, v, |v| (one :meth:`play_step` each).
+
+        >>> st = ViewerState("four_bar")
+        >>> h = st.play(np.linspace(0.0, 2.0, 9), st.sine(period=2.0))
+        >>> h.q.shape == (9, st.tree.nq), bool(h.ok.all())
+        (True, True)
+        """
+        points = list(points) if points else [self.default_point()]
+        samples = [self.play_step(inputs_of_t, t, points) for t in np.asarray(times, float).ravel()]
+        stack = lambda k, shape: np.array([s[k] for s in samples], float).reshape(shape)  # noqa: E731
+        n = len(samples)
+        return History(stack("t", (n,)), list(self.input_names), stack("inputs", (n, -1)), list(self.tree.q_names),
+                       stack("q", (n, self.tree.nq)), self.passive_coordinates(), points,
+                       stack("p", (n, len(points), 3)), stack("v", (n, len(points), 3)),
+                       np.array([s["ok"] for s in samples], bool))
+
+    def default_point(self) -> str:
+        """The point whose speed a play plots when none is chosen: the last body drawn (a serial arm's tool)."""
+        drawn = self._drawn_bodies()
+        if not drawn:
+            raise InputError(f"{self.name} has no body to follow (only the ground)")
+        return self.tree.names[drawn[-1]]
+
+    def passive_coordinates(self) -> list:
+        """Indices of the tree coordinates a play plots besides the inputs: the passive ones of closed
+        loops (not actuated); every coordinate of a tree."""
+        if not self.closed:
+            return list(range(self.tree.nq))
+        act = {int(c) for c in self.lm.actuated}
+        return [c for c in range(self.tree.nq) if c not in act]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Inputs along a play: a_i(t) = c_i + A_i sin(2πt/T + φ) for the inputs with an amplitude, c_i for the
+    others; :meth:`rates` is ȧ(t).  Callable: ``trajectory(t)`` -> {input: value}.
+
+    >>> tr = Trajectory({"x": 1.0}, {"x": 0.5}, period=4.0)
+    >>> tr(1.0), tr.rates(0.0)["x"] == 0.5 * 2 * math.pi / 4.0
+    ({'x': 1.5}, True)
+    """
+
+    centre: Mapping
+    amplitude: Mapping
+    period: float
+    phase: float = 0.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise InputError(f"the period of a play must be a positive number of seconds, not {self.period}")
+
+    def __call__(self, t: float) -> dict:
+        w = 2 * math.pi / self.period
+        return {n: c + self.amplitude.get(n, 0.0) * math.sin(w * t + self.phase) for n, c in self.centre.items()}
+
+    def rates(self, t: float) -> dict:
+        w = 2 * math.pi / self.period
+        return {n: self.amplitude.get(n, 0.0) * w * math.cos(w * t + self.phase) for n in self.centre}
+
+
+@dataclass(frozen=True)
+class History:
+    """What :meth:`ViewerState.play` records, one row per time: ``t`` (n,), ``inputs`` (n, ni) in the order of
+    ``input_names``, ``q`` (n, nq) the tree coordinates (``q_names``; ``passive``: the columns plotted besides
+    the inputs), ``p``, ``v`` (n, k, 3) of the ``points`` (body origins or named points), ``ok`` (n,): the
+    sample was reached (else the last good pose was kept)."""
+
+    t: np.ndarray
+    input_names: list
+    inputs: np.ndarray
+    q_names: list
+    q: np.ndarray
+    passive: list
+    points: list
+    p: np.ndarray
+    v: np.ndarray
+    ok: np.ndarray
+
+    @property
+    def speed(self) -> np.ndarray:
+        """|v| (n, k) of each point."""
+        return np.linalg.norm(self.v, axis=-1)
+
+
+def _rates(inputs_of_t, t: float) -> dict:
+    """ȧ(t): the trajectory's own ``rates`` when it has them, else central differences (h = 1e-6)."""
+    if hasattr(inputs_of_t, "rates"):
+        return dict(inputs_of_t.rates(t))
+    h = 1e-6
+    a, b = inputs_of_t(t + h), inputs_of_t(t - h)
+    return {n: (a[n] - b[n]) / (2 * h) for n in a}
 
 
 def _describe(values: Mapping) -> str:
