@@ -50,13 +50,17 @@ def planar_3r(l1=None, l2=None, l3=None) -> Model:
 
 
 def puma560() -> Model:
-    """Unimation PUMA 560, standard DH, exactly as Corke's ``models.DH.Puma560``.
+    """Unimation PUMA 560, standard DH, as the earlier version of Corke's ``models.DH.Puma560``.
 
     Source: Peter Corke, Robotics Toolbox for Python,
-    ``roboticstoolbox/models/DH/Puma560.py`` (kinematic data of Corke &
-    Armstrong-Hélouvry, ICRA 1994; joint limits of Wang & Chen 1991).  The
+    ``roboticstoolbox/models/DH/Puma560.py`` as first released (kinematic data of
+    Corke & Armstrong-Hélouvry, ICRA 1994; joint limits of Wang & Chen 1991).  The
     shoulder height d₁ = 0.672 m (mounting surface to shoulder axis) is part of
     row 1, as in that file (the MATLAB toolbox's ``mdl_puma560`` has d₁ = 0).
+    The file's later versions write d₁ = 26.45 in = 0.67183 m (0.672 is that value
+    rounded: poses differ by 1.7e-4 m in z) and narrow three limits (q2 ±110°,
+    q3 ±135°, q4 ±266°); a, d₃, d₄ and α are unchanged.  For the later table,
+    ``from_dh`` with those rows.
 
     =====  ========  =======  ======  =====  ===============
     joint  name      d        a       α      qlim (deg)
