@@ -124,6 +124,18 @@ def test_locked_panda_equals_pinocchios_reduced_model():
             np.testing.assert_allclose(kin.R_WB[ours.body_index(b)], M.rotation, atol=1e-12, err_msg=b)
 
 
+def test_load_urdf_lock_is_lock_joints_and_names_the_file():
+    path = erd_robots_dir() / "panda_description/urdf/panda.urdf"
+    fixed = {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
+    direct = lw.load_urdf(path, mimic="independent", lock=fixed)
+    after = lw.lock_joints(lw.load_urdf(path, mimic="independent"), fixed)
+    assert direct.q_names == after.q_names and len(direct.q_names) == 7
+    q = np.random.default_rng(1).uniform(-1, 1, 7)
+    np.testing.assert_array_equal(lw.kinematics(direct, q).p_WB, lw.kinematics(after, q).p_WB)
+    with pytest.raises(lw.ModelError, match=r"panda\.urdf: no joint coordinate named 'panda_finger_joint'; did you mean"):
+        lw.load_urdf(path, mimic="independent", lock={"panda_finger_joint": 0.0})
+
+
 def test_cli_lock_fixes_the_fingers_of_the_panda(capsys):
     path = erd_robots_dir() / "panda_description/urdf/panda.urdf"
     argv = ["analyze", str(path), "--mimic", "independent", "--qd", "panda_joint1=1", "--json"]

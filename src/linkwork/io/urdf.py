@@ -77,6 +77,7 @@ from ..errors import ModelError, did_you_mean
 from ..joints import JOINTS, URDF_JOINT_TYPES
 from .expressions import decimal, nonfinite_word
 from ..model import Model, ModelBuilder, check_unit_axis
+from ..reduction import lock_joints
 
 __all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES"]
 
@@ -209,7 +210,7 @@ def _number(doc: _Doc, el, key: str, default: float, owner) -> float:
 
 
 # --------------------------------------------------------------------------- public API
-def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", rename=None) -> Model:
+def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", rename=None, lock=None) -> Model:
     """Read a URDF file (a path) or URDF text into a :class:`~linkwork.model.Model`.
 
     ``path_or_string``: a ``str``/``os.PathLike`` file path, or the XML itself
@@ -220,16 +221,17 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", 
     ``"independent"`` gives each mimic joint its own coordinate, ignoring the
     coupling (Pinocchio's default).  ``rename``: a mapping link name -> body name, e.g.
     ``{"ground": "ground_link"}`` for a link named like linkwork's reserved body 0 (``"ground"``)
-    that is not the root.  Every problem is a :class:`~linkwork.errors.ModelError` naming the file,
-    line and element.
+    that is not the root.  ``lock``: a mapping joint coordinate -> value (rad or m) whose joints are
+    fixed at those values (:func:`linkwork.lock_joints`, e.g. ``{"panda_finger_joint1": 0.04}``).
+    Every problem is a :class:`~linkwork.errors.ModelError` naming the file, line and element.
 
     Bodies are the links in depth-first order (parents first); ``model.q_names``
     are the joint names.  See the module docstring for the full mapping.
     """
     if isinstance(path_or_string, bytes):
-        return parse_urdf(path_or_string, root=root, mimic=mimic, rename=rename)
+        return parse_urdf(path_or_string, root=root, mimic=mimic, rename=rename, lock=lock)
     if isinstance(path_or_string, str) and path_or_string.lstrip("\ufeff \t\r\n").startswith("<"):
-        return parse_urdf(path_or_string, root=root, mimic=mimic, rename=rename)
+        return parse_urdf(path_or_string, root=root, mimic=mimic, rename=rename, lock=lock)
     if not isinstance(path_or_string, (str, os.PathLike)):
         raise ModelError(f"load_urdf expects a file path or URDF text, got {type(path_or_string).__name__}")
     if not str(os.fspath(path_or_string)).strip():
@@ -241,14 +243,14 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", 
         raise ModelError(f"cannot read URDF file {str(path)!r}: {e.strerror or e}") from None
     except ValueError as e:                                  # a NUL byte in the path
         raise ModelError(f"cannot read URDF file {str(path)[:200]!r}: {e}") from None
-    return parse_urdf(data, root=root, mimic=mimic, rename=rename, source=str(path))
+    return parse_urdf(data, root=root, mimic=mimic, rename=rename, lock=lock, source=str(path))
 
 
-def parse_urdf(text, *, root: str | None = None, mimic: str = "error", rename=None,
+def parse_urdf(text, *, root: str | None = None, mimic: str = "error", rename=None, lock=None,
                source: str = "<string>") -> Model:
     """Build a :class:`~linkwork.model.Model` from URDF text (``str`` or ``bytes``).
 
-    ``source`` names the text in error messages; ``root``, ``mimic`` and ``rename`` as in
+    ``source`` names the text in error messages; ``root``, ``mimic``, ``rename`` and ``lock`` as in
     :func:`load_urdf`.
 
     >>> m = parse_urdf('<robot name="r"><link name="a"/><link name="b"/>'
@@ -272,7 +274,13 @@ def parse_urdf(text, *, root: str | None = None, mimic: str = "error", rename=No
     doc = _Doc(source, lines)
     links, joints = _read_robot(doc, robot)
     order, parent_joint = _tree_order(doc, robot, links, joints, root)
-    return _build(doc, links, order, parent_joint, mimic, _renames(doc, rename, links))
+    model = _build(doc, links, order, parent_joint, mimic, _renames(doc, rename, links))
+    if lock is None:
+        return model
+    try:
+        return lock_joints(model, lock)
+    except ModelError as e:
+        raise ModelError(f"{source}: {e}") from None
 
 
 def _renames(doc: _Doc, rename, links: dict) -> dict:
