@@ -104,6 +104,9 @@ def build_parser(only: str | None = "all") -> argparse.ArgumentParser:
                            help="URDF: read link OLD as body NEW (e.g. a link named 'ground', linkwork's body 0)")
             p.add_argument("--mimic", choices=("error", "independent"), default="error",
                            help="URDF <mimic> joints: refuse them (default) or give each its own coordinate")
+            p.add_argument("--xacro", nargs="*", metavar="NAME=VALUE",
+                           help="expand a .xacro file first, with these <xacro:arg> values (the 'xacro' extra; "
+                                "xacro evaluates the file's expressions: only for files you trust)")
             p.add_argument("--lock", nargs="+", metavar="NAME=VALUE",
                            help="URDF: fix joint coordinate NAME at VALUE (rad or length; e.g. finger_joint1=0.02): "
                                 "it is no longer a coordinate")
@@ -149,7 +152,7 @@ def _run(args, debug: bool) -> int:
     token = None
     try:
         if hasattr(args, "mimic"):
-            token = URDF_OPTIONS.set(urdf_options(args.rename, args.mimic, args.lock))
+            token = URDF_OPTIONS.set(urdf_options(args.rename, args.mimic, args.lock, args.xacro))
         return int(args._run(args) or 0)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

@@ -153,9 +153,9 @@ def _from_mechanism(source: str, mech) -> Loaded:
 URDF_OPTIONS: contextvars.ContextVar = contextvars.ContextVar("linkwork_urdf_options", default=None)
 
 
-def urdf_options(rename_tokens, mimic, lock_tokens=None) -> dict:
-    """``load_urdf`` keywords from ``--rename OLD=NEW …`` tokens and ``--mimic``, and the ``--lock NAME=VALUE``
-    tokens (``lock``: applied by :func:`load` after reading)."""
+def urdf_options(rename_tokens, mimic, lock_tokens=None, xacro_tokens=None) -> dict:
+    """``load_urdf`` keywords from ``--rename OLD=NEW …`` tokens, ``--mimic`` and ``--xacro [NAME=VALUE …]``
+    (None: not given), and the ``--lock NAME=VALUE`` tokens (``lock``: applied by :func:`load` after reading)."""
     rename = {}
     for t in rename_tokens or []:
         old, eq, new = t.partition("=")
@@ -166,7 +166,15 @@ def urdf_options(rename_tokens, mimic, lock_tokens=None) -> dict:
         if "=" not in t:
             raise InputError(f"--lock {t!r}: expected NAME=VALUE (a joint coordinate and the value it is fixed at, "
                              "rad or length)")
-    return dict(rename=rename or None, mimic=mimic or "error", lock=list(lock_tokens or []))
+    xacro = None
+    if xacro_tokens is not None:
+        xacro = {}
+        for t in xacro_tokens:
+            k, eq, v = t.partition("=")
+            if not eq or not k.strip():
+                raise InputError(f"--xacro {t!r}: expected NAME=VALUE (a <xacro:arg> of the file and its value)")
+            xacro[k.strip()] = v
+    return dict(rename=rename or None, mimic=mimic or "error", lock=list(lock_tokens or []), xacro=xacro)
 
 
 def _locked(model: Model, tokens) -> tuple:
@@ -182,9 +190,11 @@ def load(source: str) -> Loaded:
     is read with the running command's :data:`URDF_OPTIONS` (and its ``--lock`` coordinates fixed)."""
     opts = dict(URDF_OPTIONS.get() or {})
     lock = opts.pop("lock", None)
-    if Path(source).suffix.lower() == ".urdf" and not Path(source).is_dir():
+    if Path(source).suffix.lower() in (".urdf", ".xacro") and not Path(source).is_dir():
         model, fixed = _locked(load_urdf(Path(source), **opts), lock)
-        return dataclasses.replace(_from_model(source, Path(source).stem, model), locked=fixed)
+        return dataclasses.replace(_from_model(source, Path(source).name.split(".")[0], model), locked=fixed)
+    if opts.get("xacro") is not None:
+        raise InputError(f"--xacro expands a .xacro robot description; {source} is not one")
     if lock:
         raise InputError(f"--lock fixes joints of a URDF robot; {source} is a mechanism file: make the joint "
                          "'fixed' in the file (or give its value with --q)")

@@ -78,6 +78,12 @@ from ..joints import JOINTS, URDF_JOINT_TYPES
 from .expressions import decimal, nonfinite_word
 from ..model import Model, ModelBuilder, check_unit_axis
 from ..reduction import lock_joints
+from .xacro import expand_xacro, is_xacro_path
+
+#: why a xacro file is not read as it is, and the ways round it
+_XACRO_REFUSAL = ("xacro is a macro language whose ${…} expressions are evaluated as Python; expand it with "
+                  "`xacro file.urdf.xacro > file.urdf`, or ask linkwork to (xacro={} in Python, --xacro on the "
+                  "command line: the 'xacro' extra) for a file you trust")
 
 __all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES"]
 
@@ -210,7 +216,8 @@ def _number(doc: _Doc, el, key: str, default: float, owner) -> float:
 
 
 # --------------------------------------------------------------------------- public API
-def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", rename=None, lock=None) -> Model:
+def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", rename=None, lock=None,
+              xacro=None) -> Model:
     """Read a URDF file (a path) or URDF text into a :class:`~linkwork.model.Model`.
 
     ``path_or_string``: a ``str``/``os.PathLike`` file path, or the XML itself
@@ -223,6 +230,9 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", 
     ``{"ground": "ground_link"}`` for a link named like linkwork's reserved body 0 (``"ground"``)
     that is not the root.  ``lock``: a mapping joint coordinate -> value (rad or m) whose joints are
     fixed at those values (:func:`linkwork.lock_joints`, e.g. ``{"panda_finger_joint1": 0.04}``).
+    ``xacro``: a mapping of ``<xacro:arg>`` values (``{}`` for none) to expand a xacro file first
+    (:func:`linkwork.io.xacro.expand_xacro`: the ``xacro`` extra; its expressions are evaluated by the
+    xacro processor, so only for files you trust); without it a ``.xacro`` file is refused.
     Every problem is a :class:`~linkwork.errors.ModelError` naming the file, line and element.
 
     Bodies are the links in depth-first order (parents first); ``model.q_names``
@@ -237,6 +247,11 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", 
     if not str(os.fspath(path_or_string)).strip():
         raise ModelError("load_urdf: the path is empty; give a URDF file's path or its XML text")
     path = Path(path_or_string)
+    if xacro is not None or is_xacro_path(path):
+        if xacro is None:
+            raise ModelError(f"{path}: {_XACRO_REFUSAL}")
+        return parse_urdf(expand_xacro(path, xacro), root=root, mimic=mimic, rename=rename, lock=lock,
+                          source=f"{path} (expanded by xacro)")
     try:
         data = path.read_bytes()
     except OSError as e:
@@ -309,7 +324,7 @@ def _read_robot(doc: _Doc, robot):
         raise doc.error(robot, "the root element must be <robot>")
     for el in robot.iter():
         if el.tag.startswith("xacro:"):
-            raise doc.error(el, "this is a xacro file, not URDF; expand it first (`xacro file.urdf.xacro`)")
+            raise doc.error(el, f"this is a xacro file, not URDF: {_XACRO_REFUSAL}")
     links: dict = {}                                       # name -> element, in document order
     for el in robot.findall("link"):
         name = _attr(doc, el, "name")
