@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import report
 from ..errors import InputError, did_you_mean
-from ..io import load_mechanism, load_urdf
+from ..io import load_mechanism, load_mjcf, load_urdf
 from ..joints import joint_type
 from ..loops import assembly_modes
 from ..model import Model
@@ -185,8 +185,18 @@ def _locked(model: Model, tokens) -> tuple:
     return lock_joints(model, fixed), fixed
 
 
+def _from_mjcf(source: str, loaded, lock) -> Loaded:
+    """An MJCF file: a tree Model (``--lock`` applies), or a Mechanism when it has equality constraints."""
+    if isinstance(loaded, Model):
+        model, fixed = _locked(loaded, lock)
+        return dataclasses.replace(_from_model(source, Path(source).stem, model), locked=fixed)
+    if lock:
+        raise InputError(f"--lock fixes joints of a tree; {source} has closed loops (<equality> constraints)")
+    return _from_mechanism(source, loaded)
+
+
 def load(source: str) -> Loaded:
-    """The mechanism of a .toml or .urdf file, or of a shipped file's bare name (``three_rps``); a URDF
+    """The mechanism of a .toml, .urdf, .xacro or MJCF (.xml) file, or of a shipped file's bare name (``three_rps``); a URDF
     is read with the running command's :data:`URDF_OPTIONS` (and its ``--lock`` coordinates fixed)."""
     opts = dict(URDF_OPTIONS.get() or {})
     lock = opts.pop("lock", None)
@@ -195,6 +205,8 @@ def load(source: str) -> Loaded:
         return dataclasses.replace(_from_model(source, Path(source).name.split(".")[0], model), locked=fixed)
     if opts.get("xacro") is not None:
         raise InputError(f"--xacro expands a .xacro robot description; {source} is not one")
+    if Path(source).suffix.lower() in (".xml", ".mjcf") and not Path(source).is_dir():
+        return _from_mjcf(source, load_mjcf(Path(source)), lock)
     if lock:
         raise InputError(f"--lock fixes joints of a URDF robot; {source} is a mechanism file: make the joint "
                          "'fixed' in the file (or give its value with --q)")

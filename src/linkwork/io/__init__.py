@@ -2,6 +2,8 @@
 
 * :func:`load_urdf` / :func:`parse_urdf` — a URDF file or text to a
   :class:`~linkwork.model.Model` (safe parsing: no DTDs, no entities, no eval).
+* :func:`load_mjcf` / :func:`parse_mjcf` — a MuJoCo MJCF file or text to a Model, or to a
+  :class:`~linkwork.loops.Mechanism` when it has ``<equality>`` connect/weld constraints (docs/mjcf.md).
 * :func:`load_mechanism` / :func:`parse_mechanism` — a mechanism file (TOML, loops
   allowed; see docs/file-format.md), a URDF file or a shipped mechanism's name to a
   :class:`~linkwork.loops.Mechanism`; :func:`save_mechanism` / :func:`dump_mechanism`
@@ -12,8 +14,9 @@
 from .mechfile import (MechanismFileError, dump_mechanism, load_mechanism, mechanism_differences,
                        mechanism_from_model, mechanisms_equal, parse_mechanism, save_mechanism,
                        shipped_mechanisms)
+from .mjcf import load_mjcf, parse_mjcf
 from .urdf import URDF_JOINT_TYPES, load_urdf, parse_urdf
 
-__all__ = ["load_urdf", "parse_urdf", "URDF_JOINT_TYPES", "load_mechanism", "parse_mechanism",
+__all__ = ["load_urdf", "parse_urdf", "load_mjcf", "parse_mjcf", "URDF_JOINT_TYPES", "load_mechanism", "parse_mechanism",
            "save_mechanism", "dump_mechanism", "mechanism_from_model", "mechanisms_equal",
            "mechanism_differences", "shipped_mechanisms", "MechanismFileError"]

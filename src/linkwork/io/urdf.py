@@ -66,10 +66,8 @@ from __future__ import annotations
 
 import math
 import os
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
-from xml.parsers import expat
 
 import numpy as np
 
@@ -78,6 +76,7 @@ from ..joints import JOINTS, URDF_JOINT_TYPES
 from .expressions import decimal, nonfinite_word
 from ..model import Model, ModelBuilder, check_unit_axis
 from ..reduction import lock_joints
+from .safe_xml import parse_xml
 from .xacro import expand_xacro, is_xacro_path
 
 #: why a xacro file is not read as it is, and the ways round it
@@ -95,49 +94,6 @@ _UNSUPPORTED = {
     "planar": "a planar joint has 3 degrees of freedom; model it explicitly (2 P + 1 R bodies)",
 }
 _MIMIC_MODES = ("error", "independent")
-
-
-class _Refused(Exception):
-    """Raised inside an expat handler to stop parsing at once."""
-
-
-# --------------------------------------------------------------------------- XML
-def _parse_xml(data, source: str):
-    """Parse XML text or bytes with expat; refuse DTDs. Returns (root element, {element: line})."""
-    parser = expat.ParserCreate()
-    builder = ET.TreeBuilder()
-    lines: dict = {}
-
-    def start(tag, attrs):
-        lines[builder.start(tag, attrs)] = parser.CurrentLineNumber
-
-    def end(tag):
-        builder.end(tag)
-
-    def refuse(what):
-        def handler(*args):
-            raise _Refused(f"line {parser.CurrentLineNumber}: {what} refused: URDF needs no DTD, and a "
-                           "DOCTYPE can declare entities (entity-expansion bombs, external files or URLs); "
-                           "remove the <!DOCTYPE …> declaration")
-        return handler
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
-    parser.StartDoctypeDeclHandler = refuse("<!DOCTYPE> declaration")
-    parser.EntityDeclHandler = refuse("<!ENTITY> declaration")
-    parser.UnparsedEntityDeclHandler = refuse("<!ENTITY> declaration")
-    parser.ExternalEntityRefHandler = refuse("external entity reference")
-    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
-    try:
-        parser.Parse(data, True)
-    except _Refused as e:
-        raise ModelError(f"{source}, {e}") from None
-    except expat.ExpatError as e:
-        raise ModelError(f"{source}, line {e.lineno}, column {e.offset}: malformed XML: "
-                         f"{expat.ErrorString(e.code)}") from None
-    except (LookupError, ValueError) as e:                    # an unknown encoding="…" in the XML declaration
-        raise ModelError(f"{source}: cannot read the XML: {e}") from None
-    return builder.close(), lines
 
 
 class _Doc:
@@ -279,13 +235,7 @@ def parse_urdf(text, *, root: str | None = None, mimic: str = "error", rename=No
         raise ModelError(f"{source}: URDF text must be str or bytes, got {type(text).__name__}")
     if not text.strip():
         raise ModelError(f"{source}: empty document, expected a <robot> element")
-    if isinstance(text, str):
-        try:
-            text.encode("utf-8")                          # only a check: expat reads the str itself
-        except UnicodeEncodeError as e:
-            raise ModelError(f"{source}: the text has a character that is not Unicode text at position "
-                             f"{e.start} (a lone surrogate, {text[e.start]!r})") from None
-    robot, lines = _parse_xml(text, source)
+    robot, lines = parse_xml(text, source, "URDF")
     doc = _Doc(source, lines)
     links, joints = _read_robot(doc, robot)
     order, parent_joint = _tree_order(doc, robot, links, joints, root)
