@@ -232,6 +232,41 @@ def test_the_view_command_serves_and_prints_its_url(capsys):
     assert out.startswith("viewing ur5 (a tree") and "http://127.0.0.1:" in out and "viser" not in out
 
 
+def test_the_view_command_reads_files_as_every_command_does(monkeypatch, capsys, tmp_path):
+    """--mimic and --lock apply (example-robot-data's Panda: 7 sliders, its visuals still drawn), and an
+    MJCF file with an <equality> connect is a closed loop; the server itself is stood in for."""
+    import linkwork.viewer as viewer_pkg
+    from helpers import erd_robots_dir
+
+    seen = []
+
+    class Stand:
+        def __init__(self, state, host, port):
+            seen.append(state)
+            self.state, self.url = state, f"http://{host}:{port}"
+
+        def stop(self):
+            pass
+
+    monkeypatch.setattr(viewer_pkg, "Viewer", Stand)
+    panda = erd_robots_dir() / "panda_description/urdf/panda.urdf"
+    argv = ["view", str(panda), "--duration", "0", "--mimic", "independent", "--lock",
+            "panda_finger_joint1=0.02", "panda_finger_joint2=0.02"]
+    assert main(argv) == 0
+    st = seen[-1]
+    assert [s.name for s in st.sliders] == [f"panda_joint{k}" for k in range(1, 8)] and st.urdf == panda
+    loop = tmp_path / "loop.xml"
+    loop.write_text("""<mujoco><compiler angle="radian"/><worldbody>
+      <body name="crank"><joint name="a" axis="0 0 1"/><geom size="0.1"/>
+        <body name="rod" pos="1 0 0"><joint name="b" axis="0 0 1"/><geom size="0.1"/></body></body>
+      <body name="rocker" pos="3 1 0"><joint name="c" axis="0 0 1"/><geom size="0.1"/></body>
+    </worldbody><equality><connect body1="rod" body2="rocker" anchor="2 0 0"/></equality>
+    <actuator><motor joint="a"/></actuator></mujoco>""")
+    assert main(["view", str(loop), "--duration", "0"]) == 0
+    assert seen[-1].closed and "closed loops" in capsys.readouterr().out
+    assert ViewerState(str(loop)).closed
+
+
 def test_the_view_command_without_viser_names_the_extra(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "viser", None)            # `import viser` fails as if not installed
     assert main(["view", "ur5"]) == 2

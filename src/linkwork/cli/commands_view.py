@@ -17,13 +17,16 @@ from __future__ import annotations
 import argparse
 import time
 
+from pathlib import Path
+
 from .common import int_arg, print_text
+from .loaded import load
 
 __all__ = ["configure_view", "run_view"]
 
 
 def configure_view(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", help="a .toml or .urdf mechanism file, or a shipped file's name (ur5, three_rps, …)")
+    p.add_argument("file", help="a .toml, .urdf, .xacro or MJCF .xml file, or a shipped file's name (ur5, three_rps, …)")
     p.add_argument("--port", type=int_arg, default=8080, help="the port to serve on (default 8080; 0: a free one)")
     p.add_argument("--host", default="127.0.0.1", help="the address to serve on (default 127.0.0.1: this machine "
                                                        "only; 0.0.0.0 for every interface)")
@@ -34,10 +37,13 @@ def configure_view(p: argparse.ArgumentParser) -> None:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    from ..viewer import Viewer, require_viser
+    from ..viewer import Viewer, ViewerState, require_viser
 
     require_viser()                                   # the extra is checked before anything is loaded
-    viewer = Viewer(args.file, host=args.host, port=args.port)
+    ctx = load(args.file)                             # as every command reads it (--lock, --mimic, --xacro, …)
+    urdf = args.file if Path(args.file).suffix.lower() == ".urdf" else None
+    state = ViewerState(ctx.mech if ctx.closed else ctx.tree, name=ctx.name, urdf=urdf)
+    viewer = Viewer(state, host=args.host, port=args.port)
     try:
         st = viewer.state
         what = "closed loops, sliders = actuated joints" if st.closed else "a tree, one slider per joint"

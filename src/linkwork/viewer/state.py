@@ -80,7 +80,7 @@ class Slider:
 
 def as_viewable(source):
     """(name, tree Model, mechanism or None) of what :class:`ViewerState` takes: a Model, a Mechanism
-    (or its frozen spec), or a file / shipped name (``ur5``, ``three_rps``, ``robot.urdf``)."""
+    (or its frozen spec), or a file / shipped name (``ur5``, ``three_rps``, ``robot.urdf``, ``robot.xml``)."""
     if isinstance(source, Model):
         return "model", source, None
     if hasattr(source, "compile"):
@@ -93,11 +93,15 @@ def as_viewable(source):
 
 
 def _load(source: str):
-    from ..io import load_mechanism, load_urdf
+    from ..io import load_mechanism, load_mjcf, load_urdf
 
     suffix = Path(source).suffix.lower()
     if suffix == ".urdf":
         return Path(source).stem, load_urdf(Path(source)), None
+    if suffix in (".xml", ".mjcf"):
+        loaded = load_mjcf(Path(source))
+        name, tree, closed = as_viewable(loaded)
+        return Path(source).stem, tree, closed
     mech = load_mechanism(source)
     name, tree, closed = as_viewable(mech)
     return name, tree, closed
@@ -113,12 +117,15 @@ class ViewerState:
     met), ``ok``, ``urdf`` (the URDF file shown, or None).  Methods are thread-safe (one lock), as GUI callbacks run in threads.
     """
 
-    def __init__(self, source, *, name: str | None = None):
+    def __init__(self, source, *, name: str | None = None, urdf=None):
         self.name, self.tree, self.mechanism = as_viewable(source)
         self.name = name or self.name
         is_file = isinstance(source, str) or hasattr(source, "__fspath__")
-        #: the URDF file shown (its visuals are drawn: :mod:`linkwork.viewer.meshes`), else None
-        self.urdf = Path(source) if is_file and Path(source).suffix.lower() == ".urdf" else None
+        if urdf is None and is_file and Path(source).suffix.lower() == ".urdf":
+            urdf = source
+        #: the URDF file whose visuals are drawn (:mod:`linkwork.viewer.meshes`; ``urdf``, or ``source`` when
+        #: it is one), else None
+        self.urdf = None if urdf is None else Path(urdf)
         self.closed = self.mechanism is not None
         self._lock = threading.RLock()
         self._modes: dict = {}
