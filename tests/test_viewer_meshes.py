@@ -144,10 +144,12 @@ def test_the_viewer_draws_the_meshes_moves_them_and_the_box_hides_them(robot):
                 np.testing.assert_allclose(quat_matrix(h.wxyz), Rh, atol=1e-6)
         assert [h for _, h in v.visual_nodes] == handles        # moved, not added again
         assert all(h.visible for h in handles)
+        small = float(v._nodes["joints_small"].point_size)          # joint markers smaller beside meshes
         v.meshes.value = False
         assert not any(h.visible for h in handles)
+        assert "joints_small" not in v._nodes and float(v._nodes["joints"].point_size) > 2 * small
         v.meshes.value = True
-        assert all(h.visible for h in handles)
+        assert all(h.visible for h in handles) and "joints" not in v._nodes
     finally:
         v.stop()
 

@@ -252,8 +252,11 @@ class Viewer:
             else:
                 self._drop("rods")
             colours = np.array([_JOINT_COLOURS.get(t, (44, 160, 44)) for t in g["joint_types"]], np.uint8)
-            self._put("joints", scene.add_point_cloud, {"points": g["joints"]}, colors=colours.reshape(-1, 3),
-                      point_size=0.05 * s, point_shape="circle", precision="float32")
+            small = self.meshes is not None and bool(self.meshes.value)     # markers smaller beside meshes
+            key, other = ("joints_small", "joints") if small else ("joints", "joints_small")
+            self._drop(other)
+            self._put(key, scene.add_point_cloud, {"points": g["joints"]}, colors=colours.reshape(-1, 3),
+                      point_size=(0.02 if small else 0.05) * s, point_shape="circle", precision="float32")
             b = g["bodies"]
             self._put("frames", scene.add_batched_axes, {"batched_wxyzs": _wxyz(g["rotations"][b]),
                                                          "batched_positions": g["origins"][b]},
