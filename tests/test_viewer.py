@@ -562,6 +562,14 @@ def test_the_viewer_plays_draws_the_history_and_stopping_leaves_no_thread():
             speed.append(np.linalg.norm(st.velocities(ref.rates(r["t"]), ["C"])[2][0]))
         np.testing.assert_allclose(v.plots["speed"].data[1], speed, rtol=1e-9)
         assert max(speed) > 0
+        assert v._play_rates is None                           # the arrows follow the rate sliders again
+        v.arrows.value = True                                  # a play's arrows: v of C at ȧ(t), then at the sliders'
+        for rates in (ref.rates(rows[-1]["t"]), None):
+            v._play_rates = rates
+            v.redraw()
+            shown = float(v.status.content.split("max |v| = ")[1].split()[0])
+            want = st.velocities(rates or {"theta2": v.rates["theta2"].value}, ["C"])[2][0]
+            assert abs(shown - np.linalg.norm(want)) <= 1e-3 * np.linalg.norm(want)
         v.duration.value = 0.4                                 # a duration: the play ends by itself
         v.play.value = True
         _until(lambda: v.play.value is False, 30, "the play to end after its duration")

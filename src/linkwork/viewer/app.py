@@ -97,6 +97,7 @@ class Viewer:
         self._stop_play = threading.Event()
         self._player: threading.Thread | None = None
         self.history: list = []                   # the samples of the last play (ViewerState.play_step rows)
+        self._play_rates: dict | None = None      # while a trajectory plays: its rates, for the arrows
         self._build_gui()
         self._build_meshes()
         self._build_play()
@@ -271,14 +272,15 @@ class Viewer:
         return "; ".join(p for p in parts if p)
 
     def _arrows(self, key: str, on: bool, accelerations: bool, colour, sym: str, unit: str) -> str:
-        """Arrows x·τ (x = v or a of the chosen origins), one τ so that the longest is 0.3 of the scale."""
+        """Arrows x·τ (x = v or a of the chosen origins), one τ so that the longest is 0.3 of the scale; at the
+        rate sliders' rates, or while a trajectory plays at its own rates ȧ(t)."""
         if not on:
             self._drop(key)
             return ""
         body = self._arrow_names.get(self.arrow_body.value)
         try:
-            _, p, x = self.state.velocities({n: float(h.value) for n, h in self.rates.items()},
-                                            None if body is None else [body], accelerations)
+            rates = self._play_rates or {n: float(h.value) for n, h in self.rates.items()}
+            _, p, x = self.state.velocities(rates, None if body is None else [body], accelerations)
         except (LinkworkError, np.linalg.LinAlgError) as e:
             self._drop(key)
             return f"no {key} here: {e}"
@@ -355,6 +357,7 @@ class Viewer:
                     if self.server is None:
                         return
                     point = self._arrow_names.get(self.arrow_body.value)
+                    self._play_rates = dict(traj.rates(t)) if hasattr(traj, "rates") else None
                     row = self.state.play_step(traj, t, None if point is None else [point])
                     row["point"] = point or self.state.default_point()
                     self.history = [*self.history[-_KEEP + 1:], row]
@@ -366,6 +369,8 @@ class Viewer:
         except Exception as e:   # noqa: BLE001 - a play must not kill the server
             if self.server is not None:
                 self._set_status(f"play stopped: {e}")
+        finally:
+            self._play_rates = None                                # the arrows follow the sliders again
         if self.server is not None and not self._stop_play.is_set():
             self.play.value = False                              # ran its duration: the box unticks
         if self.server is not None and self.state.closed:
