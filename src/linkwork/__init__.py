@@ -50,6 +50,7 @@ __version__ = "0.1.0"
 _SUBMODULES = frozenset((
     "backend", "codegen", "compiled", "engines", "fast", "framemotion", "interop", "io", "joints", "loops",
     "mechanisms", "mobility", "notebook", "platform", "plot", "reduction", "se3", "so3", "symbolic", "testing",
+    "ets", "poe",
 ))
 
 #: name -> the submodule that defines it, imported on first access as ``lw.<name>``
@@ -58,6 +59,7 @@ _NAMES = {
     "fast_jacobian": "fast", "fast_kinematics": "fast", "load_urdf": "io", "parse_urdf": "io", "load_mjcf": "io", "parse_mjcf": "io",
     "jacobian_bias": "jacobians", "FrameMotion": "framemotion",
     "from_poe": "poe", "space_jacobian": "poe_jacobians", "body_jacobian": "poe_jacobians",
+    "from_ets": "io.ets_text", "parse_ets": "io.ets_text", "ET": "ets", "ETS": "ets",
     **dict.fromkeys(("jacobian_dot", "hessian", "manipulability", "manipulability_jacobian", "condition_number",
                      "min_singular_value"), "jacobian_family"),
     "BodyState": "kinematics", "Kinematics": "kinematics", "body_step": "kinematics", "joint_vector": "kinematics",
@@ -102,7 +104,7 @@ def __dir__():
 __all__ = [
     "backend", "codegen", "compiled", "engines", "fast", "framemotion", "joints", "notebook", "interop", "io",
     "loops", "mechanisms", "platform", "plot", "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf", "load_mjcf", "parse_mjcf",
-    "from_poe", "space_jacobian", "body_jacobian",
+    "from_poe", "space_jacobian", "body_jacobian", "ets", "poe", "from_ets", "parse_ets", "ET", "ETS",
     "jacobian_dot", "hessian", "manipulability", "manipulability_jacobian", "condition_number", "min_singular_value",
     "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed", "lock_joints",
     "jacobian", "jacobian_bias", "kinematics", "joint_vector",

@@ -25,8 +25,9 @@ from typing import Mapping
 import numpy as np
 
 from .. import report
-from ..errors import InputError, did_you_mean
+from ..errors import InputError, ModelError, did_you_mean
 from ..io import load_mechanism, load_mjcf, load_urdf
+from ..io.ets_text import from_ets
 from ..joints import joint_type
 from ..loops import assembly_modes
 from ..model import Model
@@ -185,6 +186,18 @@ def _locked(model: Model, tokens) -> tuple:
     return lock_joints(model, fixed), fixed
 
 
+def _read_ets(path: Path) -> Model:
+    """A ``.ets`` file: one elementary-transform sequence as text (:func:`linkwork.io.ets_text.from_ets`)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read {path}: {getattr(e, 'strerror', None) or e}") from None
+    try:
+        return from_ets(text)
+    except ModelError as e:
+        raise ModelError(f"{path}: {e}") from None
+
+
 def _from_mjcf(source: str, loaded, lock) -> Loaded:
     """An MJCF file: a tree Model (``--lock`` applies), or a Mechanism when it has equality constraints."""
     if isinstance(loaded, Model):
@@ -196,13 +209,16 @@ def _from_mjcf(source: str, loaded, lock) -> Loaded:
 
 
 def load(source: str) -> Loaded:
-    """The mechanism of a .toml, .urdf, .xacro or MJCF (.xml) file, or of a shipped file's bare name (``three_rps``); a URDF
+    """The mechanism of a .toml, .urdf, .xacro, MJCF (.xml) or ETS (.ets) file, or of a shipped file's bare name (``three_rps``); a URDF
     is read with the running command's :data:`URDF_OPTIONS` (and its ``--lock`` coordinates fixed)."""
     opts = dict(URDF_OPTIONS.get() or {})
     lock = opts.pop("lock", None)
     if Path(source).suffix.lower() in (".urdf", ".xacro") and not Path(source).is_dir():
         model, fixed = _locked(load_urdf(Path(source), **opts), lock)
         return dataclasses.replace(_from_model(source, Path(source).name.split(".")[0], model), locked=fixed)
+    if Path(source).suffix.lower() == ".ets" and not Path(source).is_dir():
+        model, fixed = _locked(_read_ets(Path(source)), lock)
+        return dataclasses.replace(_from_model(source, Path(source).stem, model), locked=fixed)
     if opts.get("xacro") is not None:
         raise InputError(f"--xacro expands a .xacro robot description; {source} is not one")
     if Path(source).suffix.lower() in (".xml", ".mjcf") and not Path(source).is_dir():
