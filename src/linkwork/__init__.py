@@ -57,6 +57,7 @@ _SUBMODULES = frozenset((
 _NAMES = {
     "from_dh": "dh", "CompiledKinematics": "compiled", "compile_kinematics": "compiled",
     "fast_jacobian": "fast", "fast_kinematics": "fast", "load_urdf": "io", "parse_urdf": "io", "load_mjcf": "io", "parse_mjcf": "io",
+    "to_urdf": "io", "save_urdf": "io", "to_mjcf": "io", "save_mjcf": "io",
     "jacobian_bias": "jacobians", "FrameMotion": "framemotion",
     "from_poe": "poe", "space_jacobian": "poe_jacobians", "body_jacobian": "poe_jacobians",
     "from_ets": "io.ets_text", "parse_ets": "io.ets_text", "ET": "ets", "ETS": "ets",
@@ -104,7 +105,7 @@ def __dir__():
 __all__ = [
     "backend", "codegen", "compiled", "engines", "fast", "framemotion", "joints", "notebook", "interop", "io",
     "loops", "mechanisms", "platform", "plot", "reduction", "se3", "so3", "symbolic", "testing", "load_urdf", "parse_urdf", "load_mjcf", "parse_mjcf",
-    "from_poe", "space_jacobian", "body_jacobian", "ets", "poe", "from_ets", "parse_ets", "ET", "ETS",
+    "to_urdf", "save_urdf", "to_mjcf", "save_mjcf", "from_poe", "space_jacobian", "body_jacobian", "ets", "poe", "from_ets", "parse_ets", "ET", "ETS",
     "jacobian_dot", "hessian", "manipulability", "manipulability_jacobian", "condition_number", "min_singular_value",
     "from_dh", "fast_kinematics", "fast_jacobian", "compile_kinematics", "CompiledKinematics", "merge_fixed", "lock_joints",
     "jacobian", "jacobian_bias", "kinematics", "joint_vector",

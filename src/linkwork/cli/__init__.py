@@ -82,6 +82,8 @@ COMMANDS: list[Command] = [
             "commands_ik", "ik"),
     Command("view", "an interactive 3-D viewer in the browser: a slider per actuated joint, loops solved live",
             "commands_view", "view"),
+    Command("convert", "write a robot or mechanism as URDF, MuJoCo MJCF (loops as equality constraints) or .toml",
+            "commands_convert", "convert"),
 ]
 
 

@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -408,4 +409,5 @@ def _limits(doc: _Doc, el, jtype: str):
     hi = _number(doc, lim, "upper", 0.0, el)
     if lo > hi:
         raise doc.error(lim, f"lower limit {lo} is above upper limit {hi}", el)
-    return (lo, hi)
+    # ±1.797e308 (the largest float: Pinocchio's and linkwork's writer's "no limit" on that side) is none
+    return tuple(math.copysign(math.inf, x) if abs(x) >= sys.float_info.max else x for x in (lo, hi))
