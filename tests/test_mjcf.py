@@ -161,8 +161,8 @@ def _oracle(mm, model, q, qd, qdd):
     mujoco.mj_rnePostConstraint(mm, d)
     out, vel, acc = {}, np.zeros(6), np.zeros(6)
     for b in range(1, mm.nbody):
-        mujoco.mj_objectVelocity(mm, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
-        mujoco.mj_objectAcceleration(mm, d, mujoco.mjtObj.mjOBJ_BODY, b, acc, 0)
+        mujoco.mj_objectVelocity(mm, d, mujoco.mjtObj.mjOBJ_XBODY, b, vel, 0)     # the body frame, not the COM
+        mujoco.mj_objectAcceleration(mm, d, mujoco.mjtObj.mjOBJ_XBODY, b, acc, 0)
         name = mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
         out[name] = (d.xmat[b].reshape(3, 3).copy(), d.xpos[b].copy(), vel.copy(), acc.copy())
     for s in range(mm.nsite):
@@ -453,3 +453,68 @@ def test_the_command_line_reads_mjcf_files(tmp_path, capsys):
     capsys.readouterr()
     assert main(["mobility", str(loops), "--lock", "x=1"]) == 2
     assert "closed loops" in capsys.readouterr().err
+
+
+def _dm_control_suite():
+    """The MJCF files that dm_control ships (its package found, not imported: importing it starts GLFW)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.find_spec("dm_control")
+    assert spec is not None, "dm-control is part of the test extra"
+    return Path(spec.submodule_search_locations[0]) / "suite"
+
+
+#: dm_control's suite models that are trees (manipulator, quadruped, stacker couple joints by tendon
+#: equalities, refused by name); free roots are fixed where the file puts them (floating="fixed")
+DM_CONTROL = ("acrobot", "ball_in_cup", "cartpole", "cheetah", "dog", "finger", "fish", "hopper", "humanoid",
+              "humanoid_CMU", "pendulum", "point_mass", "reacher", "swimmer", "walker")
+
+
+@pytest.mark.parametrize("name", DM_CONTROL)
+def test_dm_control_suite_models_agree_with_mujoco(name):
+    """Every body and site of dm_control's own models, at random states: poses, velocities and classical
+    accelerations equal MuJoCo's (free joints held at their file pose: qpos0, zero rates)."""
+    path = _dm_control_suite() / f"{name}.xml"
+    model = lw.load_mjcf(path, floating="fixed")
+    mm = mujoco.MjModel.from_xml_path(str(path))
+    mm.opt.gravity[:] = 0
+    free = [j for j in range(mm.njnt) if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    assert model.nq == mm.nv - 6 * len(free)
+    site_frame = {}
+    for s in range(mm.nsite):
+        n = mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_SITE, s) or f"site{s}"
+        site_frame[s] = n if n in model.frames else f"{n}_site"
+    rng = np.random.default_rng(len(name))
+    for _ in range(2):
+        q, qd, qdd = rng.uniform(-1, 1, (3, model.nq))
+        d = mujoco.MjData(mm)
+        d.qpos[:] = mm.qpos0
+        for j in range(mm.njnt):
+            if j in free:
+                continue
+            jn = mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+            qa, va = mm.jnt_qposadr[j], mm.jnt_dofadr[j]
+            if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+                cols = [model.q_position(f"{jn}_{k}") for k in (1, 2, 3)]
+                d.qpos[qa:qa + 4], d.qvel[va:va + 3], d.qacc[va:va + 3] = _ball(q[cols], qd[cols], qdd[cols])
+            else:
+                c = model.q_position(jn)
+                d.qpos[qa], d.qvel[va], d.qacc[va] = q[c], qd[c], qdd[c]
+        for fn in (mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_rnePostConstraint):
+            fn(mm, d)
+        kin = lw.kinematics(model, q, qd, qdd)
+        vel, acc = np.zeros(6), np.zeros(6)
+        objects = [(mujoco.mjtObj.mjOBJ_XBODY, b, mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}",
+                    d.xmat[b], d.xpos[b]) for b in range(1, mm.nbody)]
+        objects += [(mujoco.mjtObj.mjOBJ_SITE, s, site_frame[s], d.site_xmat[s], d.site_xpos[s])
+                    for s in range(mm.nsite)]
+        for kind, i, n, R, p in objects:
+            mujoco.mj_objectVelocity(mm, d, kind, i, vel, 0)
+            mujoco.mj_objectAcceleration(mm, d, kind, i, acc, 0)
+            f = kin[n]
+            scale = max(1.0, float(np.abs(p).max()))
+            np.testing.assert_allclose(f.R_WF, R.reshape(3, 3), atol=TOL, err_msg=n)
+            np.testing.assert_allclose(f.p_WF, p, atol=TOL * scale, err_msg=n)
+            np.testing.assert_allclose(np.r_[f.w_WF_W, f.v_WF_W], vel, atol=1e-10, err_msg=n)
+            np.testing.assert_allclose(np.r_[f.alpha_WF_W, f.a_WF_W], acc, atol=1e-9, err_msg=n)

@@ -234,6 +234,7 @@ def parse_mjcf(text, *, floating: str = "error", source: str = "<string>", folde
     for d in root.findall("default"):
         _defaults(doc, d)
     builder, info = ModelBuilder(), _Info()
+    info.body_names = {el.get("name") for el in root.iter("body") if el.get("name")} | {"ground"}
     for wb in root.findall("worldbody"):
         _world(doc, wb, builder, info, floating)
     model = builder.build()
@@ -253,6 +254,8 @@ class _Info:
         self.bodies = {"world": "ground"}          # MuJoCo body name -> linkwork body
         self.sites = {}                            # MuJoCo site name -> (linkwork body, (R, p))
         self.q0: dict = {}                         # coordinate -> its value at MuJoCo's qpos0
+        self.body_names: set = set()               # every <body name> of the file (a site named so is renamed)
+        self.frame_names: set = set()              # the frames made from sites so far
 
 
 def _expand_includes(doc: _Doc, root, folder: Path) -> None:
@@ -469,10 +472,14 @@ def _site(doc, el, body: str, F, cls, b: ModelBuilder, info: _Info) -> None:
     name = el.get("name") or f"site{info.n_site}"
     info.n_site += 1
     R, p = _compose(F, _placement(doc, el, a))
+    frame, k = name, 1                 # MuJoCo's sites and bodies are named apart, linkwork's frames and bodies not
+    while frame in info.body_names or frame in info.frame_names:
+        frame, k = f"{name}_site" + (f"{k}" if k > 1 else ""), k + 1
     try:
-        b.add_frame(name, body, xyz=p, R=R)
+        b.add_frame(frame, body, xyz=p, R=R)
     except ModelError as e:
-        raise doc.error(el, f"{e} (linkwork's frames and bodies share one set of names)") from None
+        raise doc.error(el, str(e)) from None
+    info.frame_names.add(frame)
     info.sites[name] = (body, (R, p))
 
 
