@@ -95,7 +95,13 @@ def test_animate_mp4_and_the_time_histories_against_the_exact_rates(tmp_path, mo
         mot = sol.motion({"theta2": 1.6 * np.cos(2.0 * t[k])})
         for name in ("phi3", "theta4"):
             assert abs(qd_plot[name][k] - float(mot.qd[name])) < 2e-3 * (1 + abs(float(mot.qd[name]))), name
-    assert "h.png: q, q̇, q̈ of 3 coordinates" in capsys.readouterr().out
+        acc = sol.motion({"theta2": 1.6 * np.cos(2.0 * t[k])}, {"theta2": -3.2 * np.sin(2.0 * t[k])})
+        for name in ("B", "C"):                      # the points' |v| and |a|: differences against the exact ones
+            exact = float(np.linalg.norm(mot.point(name).v_WF_W))
+            assert abs(seen["series"]["point speed |v| [m/s]"][name][k] - exact) < 2e-3 * (1 + exact), name
+            exact = float(np.linalg.norm(acc.point(name).a_WF_W))
+            assert abs(seen["series"]["point acceleration |a| [m/s²]"][name][k] - exact) < 1e-2 * (1 + exact), name
+    assert "h.png: q, q̇, q̈ of 3 coordinates, |v| and |a| of 2 point(s)" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("unit", [1.0, 1000.0])

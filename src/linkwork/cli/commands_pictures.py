@@ -19,6 +19,7 @@ import contextlib
 import numpy as np
 
 from .. import plot, progress
+from ..points import point_kinematics
 from ..errors import InputError
 from ..kinematics import kinematics
 from ..loops import follow, solve
@@ -134,16 +135,33 @@ def _fps(args, t) -> float:
     return fps
 
 
-def _histories(ctx, q, t, fps: float, path, title: str) -> None:
-    """The trajectory's q, q̇, q̈ against time (rates by second-order differences of the samples)."""
+def _point_paths(ctx, kin) -> dict:
+    """{name: p (T, 3)} of the file's named points along the followed samples (none for a URDF's frames)."""
+    out = {}
+    for name, (body, xyz) in ctx.points.items():
+        if body in kin.model.names:
+            out[name] = np.asarray(point_kinematics(kin, body, xyz).p, dtype=float)
+    return out
+
+
+def _histories(ctx, kin, q, t, fps: float, path, title: str) -> None:
+    """The trajectory's q, q̇, q̈ against time, and the speed |v| and acceleration |a| of each named point
+    (rates by second-order differences of the samples)."""
     t = np.arange(len(q)) / fps if t is None else np.asarray(t[:len(q)], dtype=float)
     if len(q) < 3 or np.any(np.diff(t) <= 0):
         raise InputError("--histories needs at least 3 rows at increasing times")
     qd = np.gradient(q, t, axis=0, edge_order=2)
     qdd = np.gradient(qd, t, axis=0, edge_order=2)
     names = list(ctx.q_names)
-    plot.histories(path, t, {"q [rad, m]": dict(zip(names, q.T)), "q̇ [rad/s, m/s]": dict(zip(names, qd.T)),
-                             "q̈ [rad/s², m/s²]": dict(zip(names, qdd.T))}, title)
+    series = {"q [rad, m]": dict(zip(names, q.T)), "q̇ [rad/s, m/s]": dict(zip(names, qd.T)),
+              "q̈ [rad/s², m/s²]": dict(zip(names, qdd.T))}
+    points = _point_paths(ctx, kin)
+    if points:
+        v = {n: np.gradient(p, t, axis=0, edge_order=2) for n, p in points.items()}
+        series["point speed |v| [m/s]"] = {n: np.linalg.norm(x, axis=-1) for n, x in v.items()}
+        series["point acceleration |a| [m/s²]"] = {
+            n: np.linalg.norm(np.gradient(x, t, axis=0, edge_order=2), axis=-1) for n, x in v.items()}
+    plot.histories(path, t, series, title)
 
 
 def run_animate(args: argparse.Namespace) -> int:
@@ -163,11 +181,13 @@ def run_animate(args: argparse.Namespace) -> int:
         fps = _fps(args, t)
         title = args.title if args.title is not None else ctx.name
         if hist is not None:
-            hist.write(lambda path: _histories(ctx, q, t, fps, path, title))
+            hist.write(lambda path: _histories(ctx, kin, q, t, fps, path, title))
         with progress.bar(done, "animate", enabled=not args.quiet, unit="frame") as bar:
             out.write(lambda path: plot.animate(kin, path, fps=int(round(fps)), frames=args.frames, title=title,
                                                 loops=ctx.lm, progress=lambda i, n: bar.update(), view=args.view))
     print_text(f"wrote {args.output}: {done} frames at {int(round(fps))} frames/s"
                + ("" if done == T else f" (the path was followed for {done} of {T} rows)")
-               + (f"; {args.histories}: q, q̇, q̈ of {len(ctx.q_names)} coordinates" if args.histories else "") + "\n")
+               + (f"; {args.histories}: q, q̇, q̈ of {len(ctx.q_names)} coordinates"
+                  + (f", |v| and |a| of {len(ctx.points)} point(s)" if ctx.points else "") if args.histories else "")
+               + "\n")
     return 0
