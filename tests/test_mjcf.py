@@ -472,9 +472,10 @@ DM_CONTROL = ("acrobot", "ball_in_cup", "cartpole", "cheetah", "dog", "finger", 
 
 
 @pytest.mark.parametrize("name", DM_CONTROL)
-def test_dm_control_suite_models_agree_with_mujoco(name):
+def test_dm_control_suite_models_agree_with_mujoco(name, tmp_path, monkeypatch):
     """Every body and site of dm_control's own models, at random states: poses, velocities and classical
     accelerations equal MuJoCo's (free joints held at their file pose: qpos0, zero rates)."""
+    monkeypatch.chdir(tmp_path)                  # MuJoCo writes its warnings (MUJOCO_LOG.TXT) to the cwd
     path = _dm_control_suite() / f"{name}.xml"
     model = lw.load_mjcf(path, floating="fixed")
     mm = mujoco.MjModel.from_xml_path(str(path))
