@@ -25,7 +25,7 @@ def test_every_spelling_resolves_to_its_row_and_rows_are_consistent():
     for name, j in JOINTS.items():
         for spelling in (name, name.upper(), *j.aliases):
             assert joint_type(spelling).name == name
-        assert j.cut_rows == 6 - j.dof
+        assert j.cut_rows == (0 if name == "H" else 6 - j.dof)     # a helical joint is never cut (loops refuse it)
         assert len(j.kinds) == j.dof
         if j.is_composite:
             assert len(j.parts) == j.dof and all(p.type in PRIMITIVE for p in j.parts)
@@ -40,7 +40,11 @@ def test_every_spelling_resolves_to_its_row_and_rows_are_consistent():
 def test_cut_rows_follow_the_table_for_every_joint_type():
     from linkwork.loops.closure import cut_rows
 
+    with pytest.raises(ModelError, match="helical joint cannot be part of a closed-loop mechanism"):
+        lw.Mechanism().add_joint("j", "helical", "ground", "b")
     for name, j in JOINTS.items():
+        if name == "H":
+            continue
         m = lw.Mechanism().add_joint("j", name, "ground", "b")
         rows = cut_rows(m.joint("j"), 0, 1)
         assert len(rows) == j.cut_rows == 6 - j.dof

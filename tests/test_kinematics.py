@@ -194,8 +194,8 @@ def test_model_errors_name_the_problem():
         b.add_body("a", "nope", "R")
     with pytest.raises(lw.ModelError, match="parent index 7 does not exist"):
         b.add_body("a", 7, "R")
-    with pytest.raises(lw.ModelError, match="unknown joint type 'helical'"):
-        b.add_body("a", "ground", "helical")
+    with pytest.raises(lw.ModelError, match="unknown joint type 'helix'"):
+        b.add_body("a", "ground", "helix")
     with pytest.raises(lw.ModelError, match="not orthonormal"):
         b.add_body("a", "ground", "R", R=np.diag([1.0, 2.0, 1.0]))
     with pytest.raises(lw.ModelError, match="closed-loop API"):

@@ -350,7 +350,7 @@ def test_mechanism_validates_with_the_models_validators():
     assert m.joints == []                                             # nothing half-added
     m.add_joint("j", "revolute", "ground", "a", axis=(0, 0, 2))
     assert m.joint("j").type == "R" and m.joint("j").axes[0].tolist() == [0.0, 0.0, 1.0]
-    assert lw.loops.JOINT_ROWS == {n: 6 - j.dof for n, j in lw.joints.JOINTS.items()}
+    assert lw.loops.JOINT_ROWS == {n: 6 - j.dof for n, j in lw.joints.JOINTS.items() if n != "H"}   # H: no loops
 
 
 def test_the_results_frames_are_frame_motions():

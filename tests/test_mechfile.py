@@ -426,7 +426,11 @@ def test_joint_types_and_aliases_are_the_joint_rooms():
     from linkwork.joints import JOINTS
 
     assert JOINT_TYPES == tuple(JOINTS)
+    with pytest.raises(MechanismFileError, match="helical joint cannot be part of a closed-loop mechanism"):
+        parse_mechanism(_TWO.format(mech="", type="screw", joint="", extra=""))     # a known type, refused
     for name, jt in JOINTS.items():
+        if name == "H":
+            continue
         for spelling in dict.fromkeys((name, name.upper(), name.lower(), *jt.aliases)):
             m = parse_mechanism(_TWO.format(mech="", type=spelling, joint="", extra=""))
             j = m.joint("j")

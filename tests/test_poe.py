@@ -71,6 +71,21 @@ def rpr():
     return S, M, "space"
 
 
+def rph():
+    """The FKinSpace docstring example of the modern_robotics package as it is: R, P and a helical third
+    joint of pitch 0.1 (ω = (0, 0, −1), v = (−6, 0, −0.1): ω·v = 0.1)."""
+    S, M, _ = rpr()
+    S[5, 2] = -0.1
+    return S, M, "space"
+
+
+def rph_body():
+    """The FKinBody docstring example of the modern_robotics package: its third joint helical, pitch 0.1."""
+    M = np.array([[-1, 0, 0, 0], [0, 1, 0, 6], [0, 0, -1, 2], [0, 0, 0, 1.0]])
+    B = np.array([[0, 0, -1, 2, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 1, 0, 0, 0.1]], float).T
+    return B, M, "body"
+
+
 def rrprrr():
     """A Stanford-type RRPRRR arm: shoulder, elbow, a slide along the forearm, a spherical wrist."""
     M = np.array([[0, 0, 1, 0.1], [0, 1, 0, 0.3], [-1, 0, 0, 0.6], [0, 0, 0, 1.0]])
@@ -91,7 +106,7 @@ def random_chain(seed, n=6):
     return np.stack(cols, 1), M, "space" if seed % 2 else "body"
 
 
-CHAINS = {"ur5": ur5, "wam": wam, "rrp": rrp, "rpr": rpr, "rrprrr": rrprrr,
+CHAINS = {"ur5": ur5, "wam": wam, "rrp": rrp, "rpr": rpr, "rph": rph, "rph_body": rph_body, "rrprrr": rrprrr,
           **{f"random{s}": (lambda s=s: random_chain(s, n=1 + s % 7)) for s in range(8)}}
 
 
@@ -298,8 +313,6 @@ def test_names_and_coordinate_names():
 
 def _bad_cases():
     S, M, _ = rpr()
-    helical = S.copy()
-    helical[5, 2] = -0.1                                  # the package's own example: pitch 0.1
     long_w, long_v, zero, nan = S.copy(), S.copy(), S.copy(), S.copy()
     long_w[:3, 0] *= 2
     long_v[3:, 1] *= 0.5
@@ -310,7 +323,7 @@ def _bad_cases():
     Mrefl[:3, 0] *= -1
     Mskew[0, 1] = 0.3
     return [
-        (dict(screw_axes=helical), "helical"), (dict(screw_axes=long_w), "‖ω‖ = 1"),
+        (dict(screw_axes=long_w), "‖ω‖ = 1"),
         (dict(screw_axes=long_v), "‖v‖ = 1"), (dict(screw_axes=zero), "zero screw"),
         (dict(screw_axes=nan), "non-finite"), (dict(screw_axes=S.T), "transpose"),
         (dict(screw_axes=S[:, 0]), "shape (6, n)"), (dict(screw_axes=np.zeros((6, 0))), "n ≥ 1"),
@@ -331,7 +344,16 @@ def test_bad_input_is_a_model_error_that_says_what(case, words):
         from_poe(kw.pop("screw_axes"), kw.pop("M"), **kw)
 
 
-def test_the_helical_refusal_names_the_joint_and_pitch():
-    B = np.array([[0, 0, -1, 2, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 1, 0, 0, 0.1]]).T    # FKinBody's example
-    with pytest.raises(ModelError, match=r"Blist column 3 .*pitch h = ω·v = 0.1 .*no joint type for yet"):
-        from_poe(B, np.eye(4), frame="body")
+def test_a_helical_screw_is_an_H_joint_that_matches_the_book():
+    """ω·v = h ≠ 0 makes an "H" joint of pitch h; FKinSpace/FKinBody's own docstring examples (pitch 0.1)
+    and their printed answers (computed here by the package, not copied) agree to 1e-12."""
+    for make, q in ((rph, [np.pi / 2, 3, np.pi]), (rph_body, [np.pi / 2, 3, np.pi])):
+        A, M, frame = make()
+        m = from_poe(A, M, frame=frame)
+        assert m.joint_type[1:4] == ("R", "P", "H") and abs(m.pitch[3] - 0.1) < 1e-15
+        assert np.abs(tool_pose(m, q) - mr_pose(A, M, frame, q)).max() < 1e-12
+    h = rph()[0]                            # the pitch's sign: ω = −z, v·ω = +0.1: along ω, +0.1 per radian
+    m = from_poe(h, rph()[1])
+    d = tool_pose(m, [0, 0, 1.0])[:3, 3] - tool_pose(m, [0, 0, 0.0])[:3, 3]
+    rot = mr.FKinSpace(rph()[1], rpr()[0], [0, 0, 1.0])[:3, 3] - rph()[1][:3, 3]
+    assert np.abs(d - rot - 0.1 * np.array([0, 0, -1.0])).max() < 1e-12

@@ -9,7 +9,8 @@ tree is chosen.  Every other module (the model builder, the closed-loop code,
 the file readers, the engines, the command line) reads it from here.
 
 The two functions of one single-DOF joint (spatial_v2's ``jcalc``), with
-(c, s) = (cos q, sin q) for a revolute joint and d = q for a prismatic one:
+(c, s) = (cos q, sin q) for a revolute joint, d = q for a prismatic one and both, with
+d = h q, for a helical (screw) joint of pitch h (length per radian):
 
 **Motion** (:func:`joint_transform`), the joint placement T_PJ composed with the
 motion X_J about/along the unit axis z (in J).  With the model constants
@@ -19,17 +20,24 @@ distributed over R_PJ, :func:`rodrigues_constants`)::
     R joint:   R_PM = A + c B + s K            p_PM_P = p_PJ                 (J1)
     P joint:   R_PM = R_PJ                     p_PM_P = p_PJ + u d           (J2)
     fixed:     R_PM = R_PJ                     p_PM_P = p_PJ                 (J3)
+    H joint:   R_PM = A + c B + s K            p_PM_P = p_PJ + u d,  d = h q (J1 + J2)
 
-so every closure row built from them is a polynomial in (c, s, d).
+so every closure row built from them is a polynomial in (c, s, d) — for an H joint (c, s) and
+d = h q are not independent and not polynomially related, so the polynomial loop forms refuse it.
 
 **Rates** (:func:`joint_rates`), what the joint adds to the rigidly transported
 parent motion (w_M = R_MP w_WP_P, the parent's angular velocity in M)::
 
     R joint:   Δw = q̇ z     Δalpha = w_M × q̇ z + q̈ z     Δv = 0          Δa = 0            (J4)
     P joint:   Δw = 0       Δalpha = 0                   Δv = ḋ z        Δa = 2 w_M × ḋ z + d̈ z   (J5)
+    H joint:   Δw = q̇ z     Δalpha = w_M × q̇ z + q̈ z     Δv = h q̇ z      Δa = 2 w_M × h q̇ z + h q̈ z
+                                                                                   (J4 + J5, ḋ = h q̇)
 
-(the second is the Coriolis term 2 ω × ḋ ẑ and the relative acceleration of the
-lecture's prismatic propagation).  Adding a joint type is one :data:`JOINTS`
+(the P joint's Δa is the Coriolis term 2 ω × ḋ ẑ and the relative acceleration of the
+lecture's prismatic propagation).  The helical joint is an R and a P joint on one axis
+with ḋ = h q̇: the two commute (rot(z, q) z = z), and the slide's Coriolis term takes the
+angular velocity of the frame the slide is fixed in — the parent's, w_M (the child's,
+w_M + q̇ z, gives the same: z × z = 0).  Adding a joint type is one :data:`JOINTS`
 entry plus one case in each of these two functions.
 
 >>> joint_type("revolute").name, joint_type("spherical").dof, JOINTS["universal"].cut_rows
@@ -48,7 +56,7 @@ import numpy as np
 from .errors import ModelError, did_you_mean
 from .so3 import cross, matvec, skew
 
-__all__ = ["JointType", "Part", "JOINTS", "CUT_ROW_GROUPS", "PRIMITIVE", "COMPOSITE", "URDF_JOINT_TYPES", "CODES",
+__all__ = ["JointType", "Part", "JOINTS", "CUT_ROW_GROUPS", "PRIMITIVE", "COMPOSITE", "URDF_JOINT_TYPES", "CODES", "ANGULAR",
            "joint_type", "rodrigues_constants", "joint_transform", "joint_rates"]
 
 
@@ -68,9 +76,11 @@ class JointType:
     case-insensitively); ``dof`` degrees of freedom; ``parts`` the single-DOF
     joints it expands into (a primitive joint is its own single part, a fixed
     joint has none); ``urdf`` URDF ``type=`` names; ``cut_rows`` constraint rows
-    left when a loop is cut through it (6 − dof), made of the row groups ``cut``
+    left when a loop is cut through it (6 − dof; 0 for H, never cut), made of the row groups ``cut``
     (:data:`CUT_ROW_GROUPS`); ``kinds`` "angle" or "length" per coordinate;
-    ``tree_priority`` lower = taken into a spanning tree first; ``code`` the integer the compiled kernels switch on (primitive
+    ``tree_priority`` lower = taken into a spanning tree first (no ``cut`` groups: never a cut
+    joint — a helical joint's closure is not polynomial, so loops refuse it); ``code`` the integer
+    the compiled kernels switch on (primitive
     joints only, −1 for composites).
     """
 
@@ -115,6 +125,7 @@ JOINTS = MappingProxyType({j.name: j for j in (
               ("angle",), 1, ("coincidence", "axis"), code=1),
     JointType("P", ("p", "prismatic"), 1, (Part("P", _Z),), ("prismatic",), ("length",), 1,
               ("orientation", "across"), code=2),
+    JointType("H", ("h", "helical", "screw"), 1, (Part("H", _Z),), (), ("angle",), 1, (), code=3),
     JointType("cylindrical", (), 2, (Part("R", _Z), Part("P", _Z)), (), ("angle", "length"), 2, ("axis", "across")),
     JointType("universal", (), 2, (Part("R", _X), Part("R", _Y)), (), ("angle", "angle"), 2,
               ("coincidence", "cross_axes")),
@@ -128,6 +139,8 @@ PRIMITIVE = tuple(n for n, j in JOINTS.items() if not j.is_composite)
 COMPOSITE = tuple(n for n, j in JOINTS.items() if j.is_composite)
 #: primitive joint type -> kernel switch code
 CODES = MappingProxyType({n: JOINTS[n].code for n in PRIMITIVE})
+#: primitive joint types whose coordinate is an angle (rad; ``--deg`` converts it): R and H
+ANGULAR = tuple(n for n in PRIMITIVE if JOINTS[n].kinds == ("angle",))
 #: URDF ``type=`` -> primitive joint type
 URDF_JOINT_TYPES = MappingProxyType({u: j.name for j in JOINTS.values() for u in j.urdf})
 
@@ -171,8 +184,8 @@ def rodrigues_constants(R_PJ, z):
 def joint_transform(jtype: str, R_PJ, p_PJ, u, A, B, K, c=None, s=None, d=None):
     """(R_PM, p_PM_P): the joint placement composed with the joint motion, equations (J1)–(J3).
 
-    ``c``, ``s`` (...,): cos and sin of a revolute angle; ``d`` (...,): a prismatic
-    displacement; the constants are one body's rows of the model.
+    ``c``, ``s`` (...,): cos and sin of a revolute (or helical) angle; ``d`` (...,): a prismatic
+    displacement (a helical joint's h q); the constants are one body's rows of the model.
 
     >>> u, A, B, K = rodrigues_constants(np.eye(3), np.array([0.0, 0.0, 1.0]))
     >>> R, p = joint_transform("R", np.eye(3), np.zeros(3), u, A, B, K, c=0.0, s=1.0)
@@ -184,16 +197,20 @@ def joint_transform(jtype: str, R_PJ, p_PJ, u, A, B, K, c=None, s=None, d=None):
         return A + c * B + s * K, p_PJ
     if jtype == "P":
         return R_PJ, p_PJ + u * np.asarray(d)[..., None]
+    if jtype == "H":
+        c, s = np.asarray(c)[..., None, None], np.asarray(s)[..., None, None]
+        return A + c * B + s * K, p_PJ + u * np.asarray(d)[..., None]
     if jtype == "fixed":
         return R_PJ, p_PJ
     raise ModelError(f"joint_transform: {jtype!r} is not a primitive joint type {PRIMITIVE}")
 
 
-def joint_rates(jtype: str, z, w_M, qd=None, qdd=None):
+def joint_rates(jtype: str, z, w_M, qd=None, qdd=None, h=0.0):
     """(Δw, Δv, Δalpha, Δa): the joint's terms added to the transported parent motion, (J4)–(J5).
 
     ``w_M`` (..., 3) is the transported parent angular velocity R_MP w_WP_P;
-    ``qd``/``qdd`` (...,) the joint's rate and acceleration (None: not computed).
+    ``qd``/``qdd`` (...,) the joint's rate and acceleration (None: not computed); ``h`` the pitch
+    of a helical joint (unused by the others).
     A zero term is returned as ``None`` (nothing to add).
 
     >>> dw, dv, dal, da = joint_rates("P", np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]), 2.0, 0.0)
@@ -209,4 +226,9 @@ def joint_rates(jtype: str, z, w_M, qd=None, qdd=None):
     if jtype == "P":
         da = None if qdd is None else 2 * cross(w_M, zqd) + z * np.asarray(qdd)[..., None]
         return None, zqd, None, da
+    if jtype == "H":
+        hzqd = zqd * h
+        dal = None if qdd is None else cross(w_M, zqd) + z * np.asarray(qdd)[..., None]
+        da = None if qdd is None else 2 * cross(w_M, hzqd) + z * (np.asarray(qdd)[..., None] * h)
+        return zqd, hzqd, dal, da
     raise ModelError(f"joint_rates: {jtype!r} is not a primitive joint type {PRIMITIVE}")

@@ -8,6 +8,7 @@ axis z (in M), joint rate q̇ and acceleration q̈:
 Pose (the product of homogeneous transforms along the chain)
     R_PM = R_PJ · rot(z, q)          p_PM_P = p_PJ                  (R joint)
     R_PM = R_PJ                      p_PM_P = p_PJ + R_PJ · z q     (P joint)
+    R_PM = R_PJ · rot(z, q)          p_PM_P = p_PJ + R_PJ · z h q   (H joint, pitch h: R and P, ḋ = h q̇)
     R_WB = R_WP · R_PB               p_WB   = p_WP + R_WP · p_PB_P
 
 Velocity (lecture: ⁱωᵢ = ⁱ⁻¹ᵢR ⁱ⁻¹ωᵢ₋₁ + θ̇ᵢ Ẑ,  ⁱVᵢ = ⁱ⁻¹ᵢR (ⁱ⁻¹Vᵢ₋₁ + ⁱ⁻¹ωᵢ₋₁ × ⁱ⁻¹Oᵢ) [+ ḋᵢ Ẑ])
@@ -228,7 +229,7 @@ class BodyConstants(NamedTuple):
 
     ``z`` joint axis (in J); ``R_PJ``, ``p_PJ`` joint placement; ``u``, ``A``, ``B``, ``K``
     Rodrigues' constants (:func:`linkwork.joints.rodrigues_constants`); ``R_MB``, ``p_MB``
-    the post placement (used only when ``has_post``).
+    the post placement (used only when ``has_post``); ``h`` the helical pitch (0 unless an H joint).
     """
 
     z: np.ndarray
@@ -240,6 +241,7 @@ class BodyConstants(NamedTuple):
     K: np.ndarray
     R_MB: np.ndarray
     p_MB: np.ndarray
+    h: np.ndarray
 
 
 class BodyState(NamedTuple):
@@ -253,7 +255,7 @@ class BodyState(NamedTuple):
     a_WB_B: np.ndarray | None = None
 
 
-_CONSTANT_FIELDS = ("axis", "R_PJ", "p_PJ", "axis_P", "rod_A", "rod_B", "rod_K", "R_MB", "p_MB")
+_CONSTANT_FIELDS = ("axis", "R_PJ", "p_PJ", "axis_P", "rod_A", "rod_B", "rod_K", "R_MB", "p_MB", "pitch")
 
 
 def body_constants(model: Model, symbolic: bool = False) -> list[BodyConstants]:
@@ -273,8 +275,9 @@ def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
     """One step of the outward recursion: the parent's state, the body's constants and its joint
     inputs -> the body's state.  Pure; NumPy (batched over ``...``) or SymPy arrays alike.
 
-    With (R_PM, p_PM_P) from :func:`linkwork.joints.joint_transform` (c, s = cos q, sin q; d = q)
-    and (Δw, Δv, Δalpha, Δa) from :func:`linkwork.joints.joint_rates`:
+    With (R_PM, p_PM_P) from :func:`linkwork.joints.joint_transform` (c, s = cos q, sin q; d = q —
+    for an H joint all three are given and the slide is h d, h = ``k.h``) and (Δw, Δv, Δalpha, Δa)
+    from :func:`linkwork.joints.joint_rates`:
 
         w_WM_M, v_WM_M, alpha_WM_M, a_WM_M = transport(R_MP, p_PM_P, parent) + joint terms  (F2, F3, J4, J5)
         M -> B: one more rigid transport by (R_MB, p_MB) when ``has_post``                  (K1)
@@ -289,10 +292,11 @@ def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
     >>> b1.w_WB_B.tolist()
     [0.0, 0.0, 2.0]
     """
-    R_PM, p_PM = joint_transform(jtype, k.R_PJ, k.p_PJ, k.u, k.A, k.B, k.K, c, s, d)
+    R_PM, p_PM = joint_transform(jtype, k.R_PJ, k.p_PJ, k.u, k.A, k.B, k.K, c, s,
+                                 d * k.h if jtype == "H" else d)
     w, v, al, a = transport(transpose(R_PM), p_PM, *parent[2:])
     if w is not None:
-        dw, dv, dal, da = joint_rates(jtype, k.z, w, qd, qdd if al is not None else None)
+        dw, dv, dal, da = joint_rates(jtype, k.z, w, qd, qdd if al is not None else None, k.h)
         w, v, al, a = _add(w, dw), _add(v, dv), _add(al, dal), _add(a, da)
     R_PB, p_PB = R_PM, p_PM
     if has_post:
@@ -304,12 +308,14 @@ def body_step(parent: BodyState, jtype: str, k: BodyConstants, has_post: bool,
 
 
 def _joint_inputs(model: Model, i: int, q, qd, qdd):
-    """(c, s, d, q̇, q̈) of body i's joint: cos/sin of a revolute angle, a prismatic displacement."""
+    """(c, s, d, q̇, q̈) of body i's joint: cos/sin of a revolute angle, a prismatic displacement
+    (a helical joint: all three, d = q)."""
     k = model.q_index[i]
     if k < 0:
         return None, None, None, None, None
     x = q[..., k]
-    c, s, d = (bk.cos(x), bk.sin(x), None) if model.joint_type[i] == "R" else (None, None, x)
+    jt = model.joint_type[i]
+    c, s, d = (bk.cos(x), bk.sin(x), None) if jt == "R" else (bk.cos(x), bk.sin(x), x) if jt == "H" else (None, None, x)
     return c, s, d, None if qd is None else qd[..., k], None if qdd is None else qdd[..., k]
 
 
@@ -323,6 +329,9 @@ def kinematics(model: Model, q, qd=None, qdd=None) -> Kinematics:
         v_WB_B     = R_PBᵀ (v_WP_P + w_WP_P × p_PB_P)       [+ ḋ z]           (P joint)
         a_WB_B     = R_PBᵀ (a_WP_P + alpha_WP_P × p_PB_P + w_WP_P × (w_WP_P × p_PB_P))
                      [+ 2 w_WB_B × ḋ z + d̈ z]                                  (P joint)
+
+    and a helical joint of pitch h (``model.pitch``) is the R and the P terms on one axis with
+    d = h q, ḋ = h q̇, d̈ = h q̈ (:mod:`linkwork.joints`, J1 and J4).
 
     Shapes: ``q``, ``qd``, ``qdd`` (..., nq) (or mappings from coordinate names),
     broadcast against each other -> fields (..., n_bodies, 3[, 3]).  Without

@@ -2,14 +2,16 @@
 
 Body 0 is the ground; body ``i`` hangs from ``parent[i] < i`` (Featherstone's λ).
 Each body has one joint to its parent, of type ``"R"`` (revolute), ``"P"``
-(prismatic) or ``"fixed"``.  The transform from parent P to body B is
+(prismatic), ``"H"`` (helical: a screw of ``pitch`` h, length per radian) or ``"fixed"``.
+The transform from parent P to body B is
 
     T_PB = T_PJ · X_J(q) · T_MB
 
 where ``T_PJ = (R_PJ, p_PJ)`` is the constant placement of the joint frame J in
 the parent, ``X_J(q)`` the joint motion along/about the unit ``axis`` (given in
 J, the lecture's local Z by default): ``rot(axis, q)`` for R and
-``trans(axis · q)`` for P, and ``T_MB`` an optional constant placement of the
+``trans(axis · q)`` for P, ``rot(axis, q) · trans(axis · h q)`` for H, and ``T_MB`` an optional
+constant placement of the
 body frame after the motion (identity unless a standard Denavit–Hartenberg row
 needs it; Drake's X_MB).  With T_MB = I — the lecture's case — the body frame
 *is* the moved joint frame, so the joint axis is the body's own z.
@@ -76,7 +78,7 @@ def frozen(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Model:
-    """A tree of ``n_bodies`` bodies (index 0 = ground) joined by R, P and fixed joints.
+    """A tree of ``n_bodies`` bodies (index 0 = ground) joined by R, P, H and fixed joints.
 
     Arrays are indexed by body (row 0 belongs to the ground and is unused):
 
@@ -85,7 +87,7 @@ class Model:
     ======================  ==================  ===========================================
     ``names``               (n_bodies,)         body names, ``names[0] == "ground"``
     ``parent``              (n_bodies,)         parent body index, ``parent[0] == -1``
-    ``joint_type``          (n_bodies,)         ``"R"``, ``"P"`` or ``"fixed"``
+    ``joint_type``          (n_bodies,)         ``"R"``, ``"P"``, ``"H"`` or ``"fixed"``
     ``q_index``             (n_bodies,)         column of q driving the joint, −1 if fixed
     ``axis``                (n_bodies, 3)       unit joint axis in J (and in B when T_MB = I)
     ``R_PJ``, ``p_PJ``      (n_bodies, 3, 3/—)  joint frame placement in the parent
@@ -94,6 +96,7 @@ class Model:
     ``q_names``             (nq,)               name of each joint coordinate
     ``q_limits``            (nq, 2)             lower/upper limits (±inf when none)
     ``frames``              mapping             named frames/points fixed on bodies
+    ``pitch``               (n_bodies,)         helical pitch h (length per radian; 0 unless "H")
     ``axis_P``              (n_bodies, 3)       derived: u = R_PJ z, the joint axis in the parent
     ``rod_A/rod_B/rod_K``   (n_bodies, 3, 3)    derived: A = R_PJ z zᵀ, B = R_PJ − A, K = R_PJ [z]×
     ======================  ==================  ===========================================
@@ -117,6 +120,7 @@ class Model:
     q_names: tuple
     q_limits: np.ndarray
     frames: Mapping[str, Frame] = field(default_factory=dict)
+    pitch: np.ndarray | None = None
     axis_P: np.ndarray = field(init=False, repr=False)
     rod_A: np.ndarray = field(init=False, repr=False)
     rod_B: np.ndarray = field(init=False, repr=False)
@@ -152,6 +156,7 @@ class Model:
             if arr.shape != shape:
                 raise ModelError(f"{nm} has shape {arr.shape}, expected {shape}")
         object.__setattr__(self, "frames", MappingProxyType(dict(self.frames)))
+        object.__setattr__(self, "pitch", _pitches(self.pitch, self.joint_type, self.names))
         for nm, arr in zip(("axis_P", "rod_A", "rod_B", "rod_K"), rodrigues_constants(self.R_PJ, self.axis)):
             object.__setattr__(self, nm, frozen(arr))
 
@@ -239,6 +244,38 @@ class Model:
         joints = ", ".join(f"{self.names[i]}<-{self.names[self.parent[i]]}:{self.joint_type[i]}"
                            for i in range(1, self.n_bodies))
         return f"Model(nq={self.nq}, bodies={self.n_bodies}: {joints})"
+
+
+def _pitches(pitch, joint_type, names) -> np.ndarray:
+    """The model's ``pitch`` row (n_bodies,) float, read-only: zeros when None; ModelError for a
+    wrong shape, a non-finite entry or a non-zero pitch on a joint that is not helical."""
+    n = len(names)
+    if pitch is None:
+        helical = [names[i] for i in range(n) if joint_type[i] == "H"]
+        if helical:
+            raise ModelError(f"bodies {helical} have helical ('H') joints: the model needs their pitch")
+        return frozen(np.zeros(n))
+    try:
+        h = np.array(pitch, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"pitch must be {n} real numbers (one per body), got {pitch!r}") from None
+    if h.shape != (n,):
+        raise ModelError(f"pitch has shape {h.shape}, expected ({n},)")
+    if not np.isfinite(h).all():
+        raise ModelError(f"pitch has non-finite entries {h.tolist()}")
+    bad = [names[i] for i in range(n) if h[i] != 0 and joint_type[i] != "H"]
+    if bad:
+        raise ModelError(f"bodies {bad}: a pitch is for helical ('H') joints only")
+    return frozen(h)
+
+
+def _check_pitch(pitch, where: str) -> float:
+    """A helical joint's pitch as a float: a finite real number (length per radian), else ModelError."""
+    if isinstance(pitch, (bool, np.bool_)) or not isinstance(pitch, (int, float, np.integer, np.floating)):
+        raise ModelError(f"{where}: pitch must be a real number (length per radian), got {pitch!r}")
+    if not np.isfinite(pitch):
+        raise ModelError(f"{where}: pitch must be finite, got {pitch!r}")
+    return float(pitch)
 
 
 def stack_rows(rows) -> np.ndarray:
@@ -341,6 +378,7 @@ class ModelBuilder:
         self._R_MB = [np.eye(3)]
         self._p_MB = [np.zeros(3)]
         self._post = [False]
+        self._pitch = [0.0]
         self._q_names: list[str] = []
         self._limits: list[tuple[float, float]] = []
         self._frames: dict[str, Frame] = {}
@@ -360,7 +398,7 @@ class ModelBuilder:
         shown = self._names if len(self._names) <= 20 else self._names[:10] + ["…"] + self._names[-5:]
         raise ModelError(f"{where}: parent {body!r} does not exist; add it first (bodies: {shown})")
 
-    def _append(self, name, parent, jtype, axis, R_PJ, p_PJ, q_name, limits, R_MB=None, p_MB=None):
+    def _append(self, name, parent, jtype, axis, R_PJ, p_PJ, q_name, limits, R_MB=None, p_MB=None, pitch=0.0):
         if name in self._position or name in self._frames:
             raise ModelError(f"a body or frame named {name!r} already exists")
         if jtype != "fixed" and q_name in self._q_taken:       # checked first: a refused body leaves no trace
@@ -376,6 +414,7 @@ class ModelBuilder:
         self._R_MB.append(R_MB if R_MB is not None else _I3)
         self._p_MB.append(p_MB if p_MB is not None else _Z3)
         self._post.append(post)
+        self._pitch.append(pitch)
         if jtype == "fixed":
             self._qidx.append(-1)
         else:
@@ -401,6 +440,7 @@ class ModelBuilder:
         limits=None,
         post_xyz=None,
         post_R=None,
+        pitch=None,
         where: str | None = None,
     ) -> str:
         """Add body ``name`` joined to ``parent`` by ``joint``; returns ``name``.
@@ -410,7 +450,15 @@ class ModelBuilder:
         default z).  ``post_xyz``/``post_R`` place the body frame after the motion
         (T_MB: standard DH rows, and joints placed on both bodies, need it; for a
         composite joint it follows the last expanded joint).  ``q_name`` names the coordinate(s);
-        the default is ``q<k>`` with k counting from 1.
+        the default is ``q<k>`` with k counting from 1.  ``pitch`` (a helical joint's, ``"H"`` /
+        ``"helical"`` / ``"screw"``: length per radian, required) — the body turns by q about the axis
+        and slides by h q along it.
+
+        >>> b = ModelBuilder()
+        >>> _ = b.add_body("nut", joint="helical", pitch=0.01)
+        >>> m = b.build()
+        >>> m.joint_type[1], float(m.pitch[1])
+        ('H', 0.01)
         """
         if not isinstance(name, str) or not name:
             raise ModelError(f"body name must be a non-empty string, got {name!r}")
@@ -418,6 +466,12 @@ class ModelBuilder:
         if not isinstance(joint, str):
             raise ModelError(f"{where}: joint type must be a string, got {joint!r}")
         jt = joint_type(joint, where).name
+        if jt == "H":
+            if pitch is None:
+                raise ModelError(f"{where}: a helical joint needs pitch= (length per radian)")
+            pitch = _check_pitch(pitch, where)
+        elif pitch is not None:
+            raise ModelError(f"{where}: pitch is for helical joints, not a {jt} joint")
         p = self._index(parent, where)
         R_PJ = _rotation(R, rpy, where)
         p_PJ = _vector(xyz, where)
@@ -455,7 +509,7 @@ class ModelBuilder:
         if q_name is not None and not isinstance(q_name, str):
             raise ModelError(f"{where}: q_name must be a string for a single-DOF joint")
         limits = _limits(limits, where)
-        self._append(name, p, jt, ax, R_PJ, p_PJ, q_name, limits, R_MB, p_MB)
+        self._append(name, p, jt, ax, R_PJ, p_PJ, q_name, limits, R_MB, p_MB, pitch or 0.0)
         return name
 
     def add_frame(self, name: str, body, xyz=(0, 0, 0), rpy=None, R=None) -> str:
@@ -493,4 +547,5 @@ class ModelBuilder:
             q_names=tuple(self._q_names),
             q_limits=frozen(lim),
             frames=dict(self._frames),
+            pitch=np.array(self._pitch, dtype=float),
         )

@@ -12,14 +12,14 @@ Body form (``frame="body"``, the axes ``Blist`` in the end-effector frame {b} at
 
 A revolute axis has ‖ω‖ = 1 and ω·v = 0: it is the line through q_i = ω × v (the point of the
 axis nearest the origin; v = −ω × q_i), direction ω.  A prismatic axis has ω = 0, ‖v‖ = 1: a
-translation along v.  A screw with ω ≠ 0 and pitch h = ω·v ≠ 0 is a helical joint, which linkwork
-has no joint type for yet: it is refused with a :class:`~linkwork.errors.ModelError`.
+translation along v.  A screw with ‖ω‖ = 1 and pitch h = ω·v ≠ 0 is a helical joint (``"H"``, pitch h):
+v = −ω × q_i + h ω, the same line through q_i = ω × v, turning by q and sliding by h q along ω.
 
 The model: body ``link<i>`` (or ``names[i]``) is the lecture's joint frame of joint i, its home
-pose T_i0 = (R_i, p_i) with z along ω_i (R) or v_i (P) and origin q_i (R) or the previous joint's
+pose T_i0 = (R_i, p_i) with z along ω_i (R, H) or v_i (P) and origin q_i (R, H) or the previous joint's
 origin (P); R_i is the smallest rotation taking ẑ to the axis (I for an axis along +z).  Joint i
-then hangs from joint i−1 at T_(i−1)0⁻¹ T_i0 and moves as Rz(q_i) / Tz(q_i), and since
-T_i0 · Rz(q) · T_i0⁻¹ = e^[S_i]q, the pose of body i is e^[S_1]q_1 ⋯ e^[S_i]q_i T_i0.  The
+then hangs from joint i−1 at T_(i−1)0⁻¹ T_i0 and moves as Rz(q_i) / Tz(q_i) / Rz(q_i) Tz(h q_i), and since
+T_i0 · Rz(q) · T_i0⁻¹ = e^[S_i]q (and so for the others), the pose of body i is e^[S_1]q_1 ⋯ e^[S_i]q_i T_i0.  The
 end-effector is a fixed body named ``tool`` (the last body, so ``lw.jacobian(model, q)`` and
 :func:`linkwork.poe_jacobians.space_jacobian` default to it) placed at T_n0⁻¹ M: kin["tool"]
 at q is FKinSpace(M, Slist, q).  Numbers only (no SymPy constants); q may be anything the
@@ -46,7 +46,7 @@ from .model import Model, ModelBuilder, check_rotation
 
 __all__ = ["from_poe", "adjoint", "screw_to_space", "TOL"]
 
-#: tolerance of the checks: ‖ω‖ = 1, ‖v‖ = 1 (prismatic), pitch ω·v = 0 (relative to max(1, ‖v‖)),
+#: tolerance of the checks: ‖ω‖ = 1, ‖v‖ = 1 (prismatic), pitch ω·v = 0 (relative to max(1, ‖v‖): else helical),
 #: ω = 0 (‖ω‖ below it means prismatic), M's rotation and last row
 TOL = 1e-9
 
@@ -110,9 +110,6 @@ def _screws(screw_axes, name: str, where: str) -> np.ndarray:
         elif abs(nw - 1) > TOL:
             raise ModelError(f"{col}: a revolute axis needs ‖ω‖ = 1, got ‖ω‖ = {nw:.12g}; divide the column by "
                              "‖ω‖ (and the joint variable scales by it)")
-        elif abs(w @ v) > TOL * max(1.0, nv):
-            raise ModelError(f"{col}: pitch h = ω·v = {w @ v:.12g} ≠ 0 is a helical (screw) joint, which linkwork "
-                             "has no joint type for yet; only revolute (ω·v = 0) and prismatic (ω = 0) axes")
     return S
 
 
@@ -160,8 +157,8 @@ def from_poe(screw_axes, M, *, frame: str = "space", names: Sequence[str] | None
 
     ``screw_axes``: columns S_i = (ω_i, v_i), angular first — the book's ``Slist`` (``frame="space"``,
     axes in {s}) or ``Blist`` (``frame="body"``, axes in the end-effector frame at home).  ‖ω‖ = 1 and
-    ω·v = 0 is a revolute joint, ω = 0 and ‖v‖ = 1 a prismatic one; anything else (a helical joint,
-    an unnormalised axis) is a ModelError.  ``names``: the n moving bodies (default ``link1 …``);
+    ω·v = 0 is a revolute joint, ‖ω‖ = 1 and ω·v = h ≠ 0 a helical one of pitch h, ω = 0 and ‖v‖ = 1 a
+    prismatic one; anything else (an unnormalised axis) is a ModelError.  ``names``: the n moving bodies (default ``link1 …``);
     ``q_names``: the coordinates (default ``q1 …``).  The end-effector is the last body, the fixed
     ``tool``, and ``lw.kinematics(model, q)["tool"].T_WF`` equals FKinSpace(M, Slist, q) /
     FKinBody(M, Blist, q).
@@ -176,14 +173,18 @@ def from_poe(screw_axes, M, *, frame: str = "space", names: Sequence[str] | None
     for i in range(n):
         w, v = S[:3, i], S[3:, i]
         nw = np.linalg.norm(w)
-        if nw > TOL:                          # revolute: z along ω, origin on the axis, q_i = ω × v
+        kw = {}
+        if nw > TOL:                          # revolute (helical): z along ω, origin on the axis, q_i = ω × v
             jt, u = "R", w / nw
             p = np.cross(u, v)
+            h = float(u @ v)
+            if abs(h) > TOL * max(1.0, np.linalg.norm(v)):
+                jt, kw = "H", {"pitch": h}
         else:                                 # prismatic: z along v, origin kept from the previous joint
             jt, u, p = "P", v / np.linalg.norm(v), p_prev
         R = _z_to(u)
         b.add_body(names[i], parent, jt, q_name=q_names[i], R=R_prev.T @ R, xyz=R_prev.T @ (p - p_prev),
-                   where=f"from_poe: joint {i + 1} ({names[i]!r})")
+                   where=f"from_poe: joint {i + 1} ({names[i]!r})", **kw)
         parent, R_prev, p_prev = names[i], R, p
     b.add_body("tool", parent, "fixed", R=R_prev.T @ M[:3, :3], xyz=R_prev.T @ (M[:3, 3] - p_prev),
                where="from_poe: the end-effector 'tool'")

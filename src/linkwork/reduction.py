@@ -152,6 +152,7 @@ def merge_fixed(model: Model, keep=()) -> Model:
         q_names=tuple(model.q_names),
         q_limits=frozen(model.q_limits),
         frames=frames,
+        pitch=model.pitch[s],
     )
 
 
@@ -192,7 +193,7 @@ def lock_joints(model: Model, values) -> Model:
     if not locked:
         return model
     R_PJ, p_PJ = list(model.R_PJ), list(model.p_PJ)
-    joint_type, q_index = list(model.joint_type), list(model.q_index)
+    joint_type, q_index, pitch = list(model.joint_type), list(model.q_index), np.array(model.pitch)
     for i in range(1, model.n_bodies):
         k = model.q_index[i]
         if model.joint_type[i] == "fixed" or k not in locked:
@@ -200,8 +201,9 @@ def lock_joints(model: Model, values) -> Model:
         v = locked[k]
         R_PJ[i], p_PJ[i] = joint_transform(model.joint_type[i], model.R_PJ[i], model.p_PJ[i], model.axis_P[i],
                                            model.rod_A[i], model.rod_B[i], model.rod_K[i],
-                                           c=np.cos(v), s=np.sin(v), d=v)
-        joint_type[i], q_index[i] = "fixed", -1
+                                           c=np.cos(v), s=np.sin(v), d=v * model.pitch[i] if model.joint_type[i] == "H"
+                                           else v)
+        joint_type[i], q_index[i], pitch[i] = "fixed", -1, 0.0
     kept = [k for k in range(len(model.q_names)) if k not in locked]
     renumber = {k: j for j, k in enumerate(kept)}
     return Model(
@@ -209,5 +211,5 @@ def lock_joints(model: Model, values) -> Model:
         q_index=tuple(-1 if k < 0 else renumber[k] for k in q_index),
         axis=model.axis, R_PJ=stack_rows(R_PJ), p_PJ=stack_rows(p_PJ), R_MB=model.R_MB, p_MB=model.p_MB,
         has_post=model.has_post, q_names=tuple(model.q_names[k] for k in kept),
-        q_limits=frozen(np.asarray(model.q_limits)[kept].reshape(-1, 2)), frames=dict(model.frames),
+        q_limits=frozen(np.asarray(model.q_limits)[kept].reshape(-1, 2)), frames=dict(model.frames), pitch=pitch,
     )

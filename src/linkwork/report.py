@@ -34,6 +34,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from .joints import ANGULAR
 from .plot import sweep_plot  # noqa: F401  (documented here too: the CLI's sweep pictures)
 
 __all__ = [
@@ -119,7 +120,7 @@ def _list(x):
 
 def coordinate_entry(name: str, joint: str, kind: str, role: str, q, qd=None, qdd=None) -> dict:
     """One joint coordinate: ``kind`` "R" (rad) or "P" (m); ``role`` input/actuated/passive/cut."""
-    return {"name": name, "joint": joint, "type": kind, "role": role, "unit": "rad" if kind == "R" else "m",
+    return {"name": name, "joint": joint, "type": kind, "role": role, "unit": "rad" if kind in ANGULAR else "m",
             "q": json_number(q), "qd": json_number(qd), "qdd": json_number(qdd)}
 
 
@@ -264,7 +265,7 @@ def _coordinate_lines(coords: Sequence[Mapping], g: dict) -> list[str]:
         header.append(f"{g['qdd']} [/{g['s2']}]")
     rows = []
     for c in coords:
-        deg = fmt(math.degrees(c["q"]), 4) if c["type"] == "R" and c["q"] is not None else ""
+        deg = fmt(math.degrees(c["q"]), 4) if c["type"] in ANGULAR and c["q"] is not None else ""
         r = [c["name"], c["joint"], c["type"], c["role"], fmt(c["q"]), c["unit"], deg]
         if have_qd:
             r.append(fmt(c["qd"]))

@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..joints import ANGULAR
 from ..loops.ik import default_guess, inverse_kinematics
 from ..report import package_version
 from ..so3 import R_to_rpy, rpy_to_R
@@ -63,7 +64,7 @@ def _guess(ctx, tree, tokens, deg: bool):
 
 def _document(ctx, sol, target, deg: bool) -> dict:
     kinds = ctx.kind
-    conv = (lambda n, v: math.degrees(v) if deg and kinds[n] == "R" else v)
+    conv = (lambda n, v: math.degrees(v) if deg and kinds[n] in ANGULAR else v)
     rpy = R_to_rpy(sol.motion.R)
     return {"command": "ik", "linkwork_version": package_version(), "mechanism": ctx.info(),
             "frame": sol.frame, "units": {"angle": "deg" if deg else "rad"},
@@ -103,7 +104,7 @@ def _plain(x):
 
 
 def _all_document(ctx, sol, target, deg: bool) -> dict:
-    conv = (lambda n, v: math.degrees(v) if deg and ctx.kind[n] == "R" else v)
+    conv = (lambda n, v: math.degrees(v) if deg and ctx.kind[n] in ANGULAR else v)
     rows = (lambda Q: [[float(conv(n, v)) for n, v in zip(ctx.q_names, q)] for q in Q])
     rep = _plain(sol.report)
     return {"command": "ik", "all": True, "linkwork_version": package_version(), "mechanism": ctx.info(),

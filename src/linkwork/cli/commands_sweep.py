@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import plot, progress, report
 from ..errors import InputError
+from ..joints import ANGULAR
 from ..loops import follow
 from ..sweep import CHUNK_LOOP, CHUNK_TREE, sweep
 from .commands_basic import ENGINE_CHOICES, ENGINE_HELP
@@ -69,7 +70,7 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
 
 def _units(ctx, names) -> dict:
     """{input name: "rad" or "m"} for the picture's axis labels."""
-    return {n: "m" if ctx.input_kinds.get(n) == "P" else "rad" for n in names}
+    return {n: "rad" if ctx.input_kinds.get(n) in ANGULAR else "m" for n in names}
 
 
 def _check_flags(args) -> None:

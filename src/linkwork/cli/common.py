@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 from ..errors import InputError, LinkworkError, did_you_mean
+from ..joints import ANGULAR
 from ..io.expressions import decimal, evaluate, nonfinite_word
 from ..report import supports_unicode, to_json
 
@@ -137,7 +138,7 @@ def values(tokens, names: Sequence[str], kinds: Mapping[str, str], what: str, de
         if missing:
             raise InputError(f"{what}: missing {', '.join(missing)} (give all of {', '.join(names)})")
     if deg:
-        out = {n: (math.radians(v) if kinds.get(n) == "R" else v) for n, v in out.items()}
+        out = {n: (math.radians(v) if kinds.get(n) in ANGULAR else v) for n, v in out.items()}
     return out
 
 
@@ -157,7 +158,7 @@ def parse_range(tok: str, names, kinds, deg: bool):
         raise InputError(f"--range {n}: STEPS must be a whole number, got {parts[2]!r}") from None
     if k < 1:
         raise InputError(f"--range {n}: STEPS must be at least 1, got {k}")
-    if deg and kinds.get(n) == "R":
+    if deg and kinds.get(n) in ANGULAR:
         a, b = math.radians(a), math.radians(b)
     return n, a, b, k
 
@@ -294,7 +295,7 @@ def read_csv(path: str, names: Sequence[str], kinds: Mapping[str, str], deg: boo
                 raise InputError(f"{path}, line {k}, column {h}: {v!r} is not a number") from None
             if not math.isfinite(x):
                 raise InputError(f"{path}, line {k}, column {h}: {v!r} is not a finite number")
-            cols[h].append(math.radians(x) if deg and kinds.get(h) == "R" else x)
+            cols[h].append(math.radians(x) if deg and kinds.get(h) in ANGULAR else x)
     t = cols.pop("t", None)
     return cols, t
 

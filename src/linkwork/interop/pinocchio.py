@@ -81,9 +81,14 @@ def _import_pinocchio():
     return pinocchio
 
 
-def _joint_model(pin, jt: str, axis: np.ndarray):
+def _joint_model(pin, jt: str, axis: np.ndarray, pitch: float = 0.0):
     key = tuple(float(x) for x in axis)
     letter = _UNIT.get(key)
+    if jt == "H":                    # Pinocchio ≥ 3: rotation q about the axis, translation pitch · q along it
+        if not hasattr(pin, "JointModelHelicalUnaligned"):    # pragma: no cover - depends on the version
+            raise ModelError(f"to_pinocchio: this Pinocchio ({pin.__version__}) has no helical joint "
+                             "(JointModelHelicalUnaligned, Pinocchio ≥ 3)")
+        return pin.JointModelHelicalUnaligned(axis, float(pitch))
     if jt == "R":
         return getattr(pin, f"JointModelR{letter}")() if letter else pin.JointModelRevoluteUnaligned(axis)
     return getattr(pin, f"JointModelP{letter}")() if letter else pin.JointModelPrismaticUnaligned(axis)
@@ -95,7 +100,8 @@ def to_pinocchio(model: Model):
     ``frame_ids[i]`` (a list, one per linkwork body, ``frame_ids[0] == 0``) is the
     Pinocchio operational frame that coincides with linkwork body i.  Pinocchio's
     joint coordinates are linkwork's in the order :func:`pinocchio_q_order`.
-    Joint limits are copied to ``lowerPositionLimit``/``upperPositionLimit``.
+    Joint limits are copied to ``lowerPositionLimit``/``upperPositionLimit``; a helical joint
+    becomes ``JointModelHelicalUnaligned(axis, pitch)``.
     Raises :class:`~linkwork.ModelError` for a symbolic model and ``ImportError``
     when Pinocchio is missing.
     """
@@ -124,7 +130,7 @@ def to_pinocchio(model: Model):
             T_CB[i] = placement * T_MB
         else:
             lo, hi = (float(x) for x in model.q_limits[model.q_index[i]])
-            jm = _joint_model(pin, jt, np.asarray(model.axis[i], float))
+            jm = _joint_model(pin, jt, np.asarray(model.axis[i], float), float(model.pitch[i]))
             carrier[i] = pm.addJoint(carrier[P], jm, placement, model.names[i], inf, inf,
                                      np.array([lo]), np.array([hi]))
             T_CB[i] = T_MB

@@ -64,6 +64,10 @@ def numeric_arrays(model: Model, what: str) -> dict:
         hint = ("; a Mechanism's spanning tree is mech.compile().tree, and its loops go to MJCF "
                 "(linkwork.io.mjcf_writer.to_mjcf)" if type(model).__name__ == "Mechanism" else "")
         raise ModelError(f"{what} writes a linkwork Model, got {type(model).__name__}{hint}")
+    helical = [model.names[i] for i in range(1, model.n_bodies) if model.joint_type[i] == "H"]
+    if helical:
+        raise ModelError(f"{what}: the file format has no helical joint, and bodies {helical} have one "
+                         "(lock it with linkwork.lock_joints, or keep the model as PoE/Python)")
     out = {}
     for key in ("axis", "R_PJ", "p_PJ", "R_MB", "p_MB", "q_limits"):
         try:

@@ -72,4 +72,4 @@ __all__ = [
 
 #: rows each joint type leaves constrained when it is cut (6 − its degrees of freedom): a documented
 #: view of the joint room's ``JOINTS[type].cut_rows``
-JOINT_ROWS = MappingProxyType({name: j.cut_rows for name, j in JOINTS.items()})
+JOINT_ROWS = MappingProxyType({name: j.cut_rows for name, j in JOINTS.items() if j.cut})   # not H: loops refuse it

@@ -6,9 +6,9 @@
 
 from __future__ import annotations
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, ModelError
 
-__all__ = ["LoopWarning", "SingularityWarning", "MobilityWarning", "NoAssemblyError"]
+__all__ = ["LoopWarning", "SingularityWarning", "MobilityWarning", "NoAssemblyError", "refuse_helical"]
 
 
 class LoopWarning(UserWarning):
@@ -25,3 +25,12 @@ class MobilityWarning(LoopWarning):
 
 class NoAssemblyError(ConvergenceError):
     """The loop-closure equations have no (real) solution for the given actuated values."""
+
+
+def refuse_helical(tree, what: str) -> None:
+    """ModelError naming the helical ('H') joints of a loop's spanning ``tree`` (a Model), if any:
+    θ and h·θ together are not polynomial in (cos θ, sin θ), so ``what`` cannot take them."""
+    helical = [tree.names[i] for i in range(1, tree.n_bodies) if tree.joint_type[i] == "H"]
+    if helical:
+        raise ModelError(f"{what} cannot take helical joints ({', '.join(map(repr, helical))}): the closure is "
+                         "not polynomial in (cos θ, sin θ, h θ)")

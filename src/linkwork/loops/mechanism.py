@@ -293,6 +293,10 @@ class Mechanism(_Lookups):
         where = f"joint {name!r}"
         self._check_new_joint(name, parent, child, where)
         jt = joint_type(type, where).name
+        if jt == "H":
+            raise ModelError(f"{where}: a helical joint cannot be part of a closed-loop mechanism (its closure is "
+                             "not polynomial in (cos θ, sin θ), and neither the cut rows nor the solvers take it); "
+                             "use it in a tree: ModelBuilder.add_body(..., joint='helical', pitch=h) or lw.from_poe")
         ax = _axes(jt, axis, axes, where)
         clash = [c for c in JOINTS[jt].coordinate_names(name) if JOINTS[jt].is_composite and c in self.driven_distances]
         if clash:

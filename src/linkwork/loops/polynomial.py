@@ -47,7 +47,7 @@ from ..homotopy.solve import with_retries
 from ..homotopy.atoms import atom_form
 from ..homotopy.parameter import (RETRY_STEPS, ParameterFamily, build_start_set, cached_start_set, start_set_path,
                                  structure_key, track_parameters)
-from .errors import NoAssemblyError
+from .errors import NoAssemblyError, refuse_helical
 from .loopmodel import LoopModel, output_frame
 from .options import check_options
 from .quaternion_form import (SPHERICAL_FORMS, closure_rows, complex_xyz_angles, quaternion_of_xyz, reduce_unit,
@@ -156,6 +156,7 @@ def _symbols(lm: LoopModel, joints: tuple = ()):
     """(q as a SymPy object array, variables, parameters (``actuated_names`` order), sin/cos replacements,
     slots, quaternion slots, quaternion symbols): the spherical ``joints`` get (w, x, y, z) at their
     first column, their columns of q are left unused."""
+    refuse_helical(lm.tree, "the polynomial (homotopy) form of the closure")
     kinds = lm.coordinate_kinds()
     q = np.empty(lm.tree.nq, dtype=object)
     parameters = [sympy.Symbol(f"a{k}", real=True) for k in range(len(lm.actuated))]

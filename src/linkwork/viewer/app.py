@@ -39,6 +39,7 @@ import time
 import numpy as np
 
 from ..errors import LinkworkError
+from ..joints import ANGULAR
 from .meshes import urdf_visuals, visual_mesh, visual_poses
 from .state import ViewerState
 
@@ -141,7 +142,7 @@ class Viewer:
             self.arrow_body = gui.add_dropdown("arrows of", list(self._arrow_names))
             self.rates = {}
             for s in st.sliders:
-                u = 1.0 if s.kind == "R" else st.scale
+                u = 1.0 if s.kind in ANGULAR else st.scale
                 self.rates[s.name] = gui.add_slider(f"rate {s.name}", -2 * u, 2 * u, u / 100, u)
             for h in (self.arrows, self.accel, self.arrow_body, *self.rates.values()):
                 h.on_update(lambda _e: self.redraw())

@@ -48,6 +48,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import InputError, LinkworkError
+from ..joints import ANGULAR
 from ..kinematics import Kinematics, kinematics
 from ..loops import LoopSolution, assembly_modes, follow, solve
 from ..loops.ik import length_scale
@@ -158,7 +159,7 @@ class ViewerState:
         lo, hi = self._limits(name)
         if math.isfinite(lo) and math.isfinite(hi) and hi > lo:
             return Slider(name, kind, lo, hi, value)
-        if kind == "R":
+        if kind in ANGULAR:
             lo, hi = (-math.pi, math.pi) if abs(value) <= math.pi else (value - math.pi, value + math.pi)
         else:
             lo, hi = value - self.scale, value + self.scale
@@ -235,7 +236,7 @@ class ViewerState:
     def _move_loops(self, target: dict) -> bool:
         a0 = np.array([self.inputs[n] for n in self.input_names])
         a1 = np.array([target[n] for n in self.input_names])
-        unit = np.array([1.0 if s.kind == "R" else 1.0 / self.scale for s in self.sliders])
+        unit = np.array([1.0 if s.kind in ANGULAR else 1.0 / self.scale for s in self.sliders])
         n = 2 + int(np.abs((a1 - a0) * unit).max() / FOLLOW_STEP)
         path = {name: np.linspace(a0[i], a1[i], n) for i, name in enumerate(self.input_names)}
         try:

@@ -3,10 +3,10 @@
 Joint types and their aliases are the rows of :data:`linkwork.joints.JOINTS`;
 what the file format adds is which of them take a list ``axes`` (one direction
 per part) instead of one ``axis``, and which can carry ``limits`` or be actuated
-(those with a single coordinate).
+(those with a single coordinate; not the helical H, which a mechanism refuses).
 
 >>> JOINT_TYPES
-('fixed', 'R', 'P', 'cylindrical', 'universal', 'spherical')
+('fixed', 'R', 'P', 'H', 'cylindrical', 'universal', 'spherical')
 >>> MULTI_AXIS, SINGLE_DOF
 (('spherical', 'universal'), ('R', 'P'))
 >>> [a.tolist() for a in default_axes("universal")], default_axes("fixed")[0].tolist()
@@ -30,7 +30,7 @@ CONSTRAINT_TYPES = ("distance",)
 MULTI_AXIS = tuple(sorted((n for n, j in JOINTS.items() if len({p.axis for p in j.parts}) > 1),
                           key=lambda n: -JOINTS[n].dof))
 #: joint types with one coordinate: they take ``limits`` and can be actuated
-SINGLE_DOF = tuple(n for n in PRIMITIVE if JOINTS[n].dof == 1)
+SINGLE_DOF = tuple(n for n in PRIMITIVE if JOINTS[n].dof == 1 and JOINTS[n].cut)   # not H: loops refuse it
 
 TOP_KEYS = ("mechanism", "parameters", "body", "joint", "point", "constraint", "point_frame", "home")
 MECHANISM_KEYS = ("name", "actuated", "cut", "output", "output_coords", "virtual")
