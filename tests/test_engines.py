@@ -83,7 +83,8 @@ def test_tables_hold_the_models_named_quantities():
     t = layout.body_tables(m)
     assert layout.body_tables(m) is t                                            # once per model
     model_field = {"z": m.axis, "R_PJ": m.R_PJ, "p_PJ": m.p_PJ, "u": m.axis_P, "A": m.rod_A, "B": m.rod_B,
-                   "K": m.rod_K, "R_MB": m.R_MB, "p_MB": m.p_MB, "h": m.pitch}
+                   "K": m.rod_K, "R_MB": m.R_MB, "p_MB": m.p_MB, "h": m.pitch,
+                   "qs": m.q_scale, "qo": m.q_offset}
     for i in range(1, m.n_bodies):
         for name, cols in layout.LAYOUT.items():
             assert np.array_equal(t.consts[i, cols], np.asarray(model_field[name][i], float).ravel()), (i, name)

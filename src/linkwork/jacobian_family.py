@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import backend as bk
-from .errors import InputError
+from .errors import InputError, ModelError
 from .jacobians import frame_arg, jacobian, resolve_target
 from .kinematics import Kinematics, joint_vector, kinematics
 from .model import Model
@@ -67,6 +67,10 @@ def joint_parents(model: Model) -> np.ndarray:
     >>> joint_parents(lw.mechanisms.planar_3r(1.0, 1.0, 1.0)).tolist()
     [0, 1, 2]
     """
+    if model.coupled:
+        raise ModelError(f"J̇ and ∂J/∂q take one joint per coordinate; bodies "
+                         f"{[model.names[i] for i in model.coupled]} have coupled (mimic) joints (load the URDF "
+                         "with mimic='independent' and chain with the coupling matrix)")
     P = np.zeros(model.nq, dtype=int)
     for i in range(1, model.n_bodies):
         if model.q_index[i] >= 0:

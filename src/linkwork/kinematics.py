@@ -229,7 +229,8 @@ class BodyConstants(NamedTuple):
 
     ``z`` joint axis (in J); ``R_PJ``, ``p_PJ`` joint placement; ``u``, ``A``, ``B``, ``K``
     Rodrigues' constants (:func:`linkwork.joints.rodrigues_constants`); ``R_MB``, ``p_MB``
-    the post placement (used only when ``has_post``); ``h`` the helical pitch (0 unless an H joint).
+    the post placement (used only when ``has_post``); ``h`` the helical pitch (0 unless an H joint);
+    ``qs``, ``qo`` the coupling (joint value qs·q + qo; read with the joint inputs, not by the step).
     """
 
     z: np.ndarray
@@ -242,6 +243,8 @@ class BodyConstants(NamedTuple):
     R_MB: np.ndarray
     p_MB: np.ndarray
     h: np.ndarray
+    qs: np.ndarray
+    qo: np.ndarray
 
 
 class BodyState(NamedTuple):
@@ -255,7 +258,8 @@ class BodyState(NamedTuple):
     a_WB_B: np.ndarray | None = None
 
 
-_CONSTANT_FIELDS = ("axis", "R_PJ", "p_PJ", "axis_P", "rod_A", "rod_B", "rod_K", "R_MB", "p_MB", "pitch")
+_CONSTANT_FIELDS = ("axis", "R_PJ", "p_PJ", "axis_P", "rod_A", "rod_B", "rod_K", "R_MB", "p_MB", "pitch",
+                    "q_scale", "q_offset")
 
 
 def body_constants(model: Model, symbolic: bool = False) -> list[BodyConstants]:
@@ -313,10 +317,14 @@ def _joint_inputs(model: Model, i: int, q, qd, qdd):
     k = model.q_index[i]
     if k < 0:
         return None, None, None, None, None
-    x = q[..., k]
+    x, xd, xdd = q[..., k], None if qd is None else qd[..., k], None if qdd is None else qdd[..., k]
+    m, o = model.q_scale[i], model.q_offset[i]
+    if m != 1 or o != 0:                       # a coupled (mimic) joint: value m q + o, rates × m
+        m, o = (bk.asarray(v, symbolic=True)[()] if bk.is_symbolic(x) else float(v) for v in (m, o))
+        x, xd, xdd = x * m + o, None if xd is None else xd * m, None if xdd is None else xdd * m
     jt = model.joint_type[i]
     c, s, d = (bk.cos(x), bk.sin(x), None) if jt == "R" else (bk.cos(x), bk.sin(x), x) if jt == "H" else (None, None, x)
-    return c, s, d, None if qd is None else qd[..., k], None if qdd is None else qdd[..., k]
+    return c, s, d, xd, xdd
 
 
 def kinematics(model: Model, q, qd=None, qdd=None) -> Kinematics:

@@ -97,6 +97,8 @@ class Model:
     ``q_limits``            (nq, 2)             lower/upper limits (±inf when none)
     ``frames``              mapping             named frames/points fixed on bodies
     ``pitch``               (n_bodies,)         helical pitch h (length per radian; 0 unless "H")
+    ``q_scale``             (n_bodies,)         coupling (mimic joints): the joint value is
+    ``q_offset``            (n_bodies,)         q_scale·q[q_index] + q_offset, rates × q_scale; 1 and 0 if not
     ``axis_P``              (n_bodies, 3)       derived: u = R_PJ z, the joint axis in the parent
     ``rod_A/rod_B/rod_K``   (n_bodies, 3, 3)    derived: A = R_PJ z zᵀ, B = R_PJ − A, K = R_PJ [z]×
     ======================  ==================  ===========================================
@@ -121,6 +123,8 @@ class Model:
     q_limits: np.ndarray
     frames: Mapping[str, Frame] = field(default_factory=dict)
     pitch: np.ndarray | None = None
+    q_scale: np.ndarray | None = None
+    q_offset: np.ndarray | None = None
     axis_P: np.ndarray = field(init=False, repr=False)
     rod_A: np.ndarray = field(init=False, repr=False)
     rod_B: np.ndarray = field(init=False, repr=False)
@@ -147,9 +151,11 @@ class Model:
                 raise ModelError(f"body {self.names[i]!r}: unknown joint type {self.joint_type[i]!r}; "
                                  f"use one of {JOINT_TYPES}")
         qs = [self.q_index[i] for i in range(1, n) if self.joint_type[i] != "fixed"]
-        if sorted(qs) != list(range(len(qs))):
-            raise ModelError(f"q_index must number the moving joints 0..{len(qs) - 1} once each, got {qs}")
-        if len(self.q_names) != len(qs) or len(set(self.q_names)) != len(qs):
+        nq = len(set(qs))                       # coupled joints (q_scale, q_offset) share their coordinate
+        if sorted(set(qs)) != list(range(nq)):
+            raise ModelError(f"q_index must number the moving joints' coordinates 0..{nq - 1} (each one driving "
+                             f"at least one joint), got {qs}")
+        if len(self.q_names) != nq or len(set(self.q_names)) != nq:
             raise ModelError(f"q_names must give one distinct name per joint coordinate, got {self.q_names}")
         for arr, shape, nm in ((self.axis, (n, 3), "axis"), (self.R_PJ, (n, 3, 3), "R_PJ"), (self.p_PJ, (n, 3), "p_PJ"),
                                (self.R_MB, (n, 3, 3), "R_MB"), (self.p_MB, (n, 3), "p_MB")):
@@ -157,6 +163,8 @@ class Model:
                 raise ModelError(f"{nm} has shape {arr.shape}, expected {shape}")
         object.__setattr__(self, "frames", MappingProxyType(dict(self.frames)))
         object.__setattr__(self, "pitch", _pitches(self.pitch, self.joint_type, self.names))
+        for nm, default in (("q_scale", 1.0), ("q_offset", 0.0)):
+            object.__setattr__(self, nm, _coupling(nm, getattr(self, nm), default, self.joint_type, self.names))
         for nm, arr in zip(("axis_P", "rod_A", "rod_B", "rod_K"), rodrigues_constants(self.R_PJ, self.axis)):
             object.__setattr__(self, nm, frozen(arr))
 
@@ -175,6 +183,18 @@ class Model:
     def is_symbolic(self) -> bool:
         """True if any model constant is a SymPy expression."""
         return bk.is_symbolic(self.axis, self.R_PJ, self.p_PJ, self.R_MB, self.p_MB)
+
+    @property
+    def coupled(self) -> tuple:
+        """Bodies whose joint is coupled (a URDF mimic joint): a q_scale ≠ 1 or q_offset ≠ 0, or a
+        coordinate that already drives an earlier body's joint."""
+        seen, out = set(), []
+        for i in range(1, self.n_bodies):
+            k = self.q_index[i]
+            if self.joint_type[i] != "fixed" and (k in seen or self.q_scale[i] != 1 or self.q_offset[i] != 0):
+                out.append(i)
+            seen.add(k)
+        return tuple(out)
 
     # ---------------------------------------------------------------- lookups
     def body_index(self, body) -> int:
@@ -267,6 +287,26 @@ def _pitches(pitch, joint_type, names) -> np.ndarray:
     if bad:
         raise ModelError(f"bodies {bad}: a pitch is for helical ('H') joints only")
     return frozen(h)
+
+
+def _coupling(what: str, values, default: float, joint_type, names) -> np.ndarray:
+    """The ``q_scale`` / ``q_offset`` row (n_bodies,) float, read-only (``default`` when None); ModelError
+    for a wrong shape, a non-finite entry, or a fixed joint's entry other than the default."""
+    n = len(names)
+    if values is None:
+        return frozen(np.full(n, default))
+    try:
+        x = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} must be {n} real numbers (one per body), got {values!r}") from None
+    if x.shape != (n,):
+        raise ModelError(f"{what} has shape {x.shape}, expected ({n},)")
+    if not np.isfinite(x).all():
+        raise ModelError(f"{what} has non-finite entries {x.tolist()}")
+    bad = [names[i] for i in range(n) if x[i] != default and joint_type[i] == "fixed"]
+    if bad:
+        raise ModelError(f"bodies {bad}: {what} is for moving (coupled) joints only")
+    return frozen(x)
 
 
 def _check_pitch(pitch, where: str) -> float:
@@ -379,6 +419,7 @@ class ModelBuilder:
         self._p_MB = [np.zeros(3)]
         self._post = [False]
         self._pitch = [0.0]
+        self._coupling = [(1.0, 0.0)]
         self._q_names: list[str] = []
         self._limits: list[tuple[float, float]] = []
         self._frames: dict[str, Frame] = {}
@@ -398,11 +439,15 @@ class ModelBuilder:
         shown = self._names if len(self._names) <= 20 else self._names[:10] + ["…"] + self._names[-5:]
         raise ModelError(f"{where}: parent {body!r} does not exist; add it first (bodies: {shown})")
 
-    def _append(self, name, parent, jtype, axis, R_PJ, p_PJ, q_name, limits, R_MB=None, p_MB=None, pitch=0.0):
+    def _append(self, name, parent, jtype, axis, R_PJ, p_PJ, q_name, limits, R_MB=None, p_MB=None, pitch=0.0,
+                mimic=None):
         if name in self._position or name in self._frames:
             raise ModelError(f"a body or frame named {name!r} already exists")
-        if jtype != "fixed" and q_name in self._q_taken:       # checked first: a refused body leaves no trace
+        if jtype != "fixed" and mimic is None and q_name in self._q_taken:  # checked first: no trace when refused
             raise ModelError(f"joint coordinate name {q_name!r} is used twice")
+        if mimic is not None and q_name not in self._q_taken:
+            raise ModelError(f"body {name!r}: mimic= couples the joint to an existing coordinate, and {q_name!r} is "
+                             f"none (coordinates: {self._q_names})")
         self._position[name] = len(self._names)
         self._names.append(name)
         self._parent.append(parent)
@@ -415,8 +460,11 @@ class ModelBuilder:
         self._p_MB.append(p_MB if p_MB is not None else _Z3)
         self._post.append(post)
         self._pitch.append(pitch)
+        self._coupling.append((1.0, 0.0) if mimic is None else mimic)
         if jtype == "fixed":
             self._qidx.append(-1)
+        elif mimic is not None:
+            self._qidx.append(self._q_names.index(q_name))
         else:
             self._q_taken.add(q_name)
             self._qidx.append(len(self._q_names))
@@ -441,6 +489,7 @@ class ModelBuilder:
         post_xyz=None,
         post_R=None,
         pitch=None,
+        mimic=None,
         where: str | None = None,
     ) -> str:
         """Add body ``name`` joined to ``parent`` by ``joint``; returns ``name``.
@@ -452,7 +501,16 @@ class ModelBuilder:
         composite joint it follows the last expanded joint).  ``q_name`` names the coordinate(s);
         the default is ``q<k>`` with k counting from 1.  ``pitch`` (a helical joint's, ``"H"`` /
         ``"helical"`` / ``"screw"``: length per radian, required) — the body turns by q about the axis
-        and slides by h q along it.
+        and slides by h q along it.  ``mimic=(multiplier, offset)`` with ``q_name`` an existing coordinate
+        couples a single-DOF joint to it (a URDF mimic joint): its value is multiplier·q + offset, and it
+        gets no coordinate of its own (limits are the coordinate's).
+
+        >>> b = ModelBuilder()
+        >>> _ = b.add_body("left", joint="P", q_name="grip")
+        >>> _ = b.add_body("right", joint="P", q_name="grip", mimic=(-1.0, 0.0))
+        >>> m = b.build()
+        >>> m.nq, m.q_index[1:], m.q_scale.tolist(), m.coupled
+        (1, (0, 0), [1.0, 1.0, -1.0], (2,))
 
         >>> b = ModelBuilder()
         >>> _ = b.add_body("nut", joint="helical", pitch=0.01)
@@ -472,6 +530,14 @@ class ModelBuilder:
             pitch = _check_pitch(pitch, where)
         elif pitch is not None:
             raise ModelError(f"{where}: pitch is for helical joints, not a {jt} joint")
+        if mimic is not None:
+            if jt not in ("R", "P", "H") or limits is not None:
+                raise ModelError(f"{where}: mimic= couples a single-DOF joint (R, P, H) and takes no limits, "
+                                 f"got a {jt} joint" + (" with limits" if limits is not None else ""))
+            try:
+                mimic = tuple(_coupling("mimic (multiplier, offset)", mimic, 0.0, "RR", "mo").tolist())
+            except ModelError as e:
+                raise ModelError(f"{where}: {e}") from None
         p = self._index(parent, where)
         R_PJ = _rotation(R, rpy, where)
         p_PJ = _vector(xyz, where)
@@ -509,7 +575,7 @@ class ModelBuilder:
         if q_name is not None and not isinstance(q_name, str):
             raise ModelError(f"{where}: q_name must be a string for a single-DOF joint")
         limits = _limits(limits, where)
-        self._append(name, p, jt, ax, R_PJ, p_PJ, q_name, limits, R_MB, p_MB, pitch or 0.0)
+        self._append(name, p, jt, ax, R_PJ, p_PJ, q_name, limits, R_MB, p_MB, pitch or 0.0, mimic)
         return name
 
     def add_frame(self, name: str, body, xyz=(0, 0, 0), rpy=None, R=None) -> str:
@@ -548,4 +614,6 @@ class ModelBuilder:
             q_limits=frozen(lim),
             frames=dict(self._frames),
             pitch=np.array(self._pitch, dtype=float),
+            q_scale=np.array([c[0] for c in self._coupling]),
+            q_offset=np.array([c[1] for c in self._coupling]),
         )

@@ -153,6 +153,8 @@ def merge_fixed(model: Model, keep=()) -> Model:
         q_limits=frozen(model.q_limits),
         frames=frames,
         pitch=model.pitch[s],
+        q_scale=model.q_scale[s],
+        q_offset=model.q_offset[s],
     )
 
 
@@ -176,7 +178,8 @@ def lock_joints(model: Model, values) -> Model:
     with its placement composed with its motion at that value, (R_PJ, p_PJ)[i] ← (R_PM, p_PM)(q_k)
     (equations (J1)–(J3), :func:`linkwork.joints.joint_transform`); the other coordinates keep their order
     and names, so for every q of the reduced model its poses, velocities and accelerations are those of
-    the full model at q with the locked values inserted and their rates zero.  The bodies stay (as
+    the full model at q with the locked values inserted and their rates zero; locking a coupled joint's
+    coordinate fixes every joint it drives at its own value qs·v + qo.  The bodies stay (as
     fixed bodies); :func:`merge_fixed` folds them away.  A name that is not a coordinate is a ModelError.
 
     >>> import numpy as np, linkwork as lw
@@ -194,11 +197,13 @@ def lock_joints(model: Model, values) -> Model:
         return model
     R_PJ, p_PJ = list(model.R_PJ), list(model.p_PJ)
     joint_type, q_index, pitch = list(model.joint_type), list(model.q_index), np.array(model.pitch)
+    scale, offset = np.array(model.q_scale), np.array(model.q_offset)
     for i in range(1, model.n_bodies):
         k = model.q_index[i]
         if model.joint_type[i] == "fixed" or k not in locked:
             continue
-        v = locked[k]
+        v = scale[i] * locked[k] + offset[i]          # every joint coupled to q_k is fixed at its value
+        scale[i], offset[i] = 1.0, 0.0
         R_PJ[i], p_PJ[i] = joint_transform(model.joint_type[i], model.R_PJ[i], model.p_PJ[i], model.axis_P[i],
                                            model.rod_A[i], model.rod_B[i], model.rod_K[i],
                                            c=np.cos(v), s=np.sin(v), d=v * model.pitch[i] if model.joint_type[i] == "H"
@@ -212,4 +217,5 @@ def lock_joints(model: Model, values) -> Model:
         axis=model.axis, R_PJ=stack_rows(R_PJ), p_PJ=stack_rows(p_PJ), R_MB=model.R_MB, p_MB=model.p_MB,
         has_post=model.has_post, q_names=tuple(model.q_names[k] for k in kept),
         q_limits=frozen(np.asarray(model.q_limits)[kept].reshape(-1, 2)), frames=dict(model.frames), pitch=pitch,
+        q_scale=scale, q_offset=offset,
     )

@@ -104,8 +104,9 @@ def build_parser(only: str | None = "all") -> argparse.ArgumentParser:
         if any(a.dest == "file" for a in p._actions):            # a command that reads a model file
             p.add_argument("--rename", nargs="+", metavar="OLD=NEW",
                            help="URDF: read link OLD as body NEW (e.g. a link named 'ground', linkwork's body 0)")
-            p.add_argument("--mimic", choices=("error", "independent"), default="error",
-                           help="URDF <mimic> joints: refuse them (default) or give each its own coordinate")
+            p.add_argument("--mimic", choices=("error", "independent", "coupled"), default="error",
+                           help="URDF <mimic> joints: refuse them (default), give each its own coordinate, "
+                                "or keep them coupled (multiplier·q_ref + offset, no coordinate of their own)")
             p.add_argument("--xacro", nargs="*", metavar="NAME=VALUE",
                            help="expand a .xacro file first, with these <xacro:arg> values (the 'xacro' extra; "
                                 "xacro evaluates the file's expressions: only for files you trust)")

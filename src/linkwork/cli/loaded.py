@@ -125,7 +125,7 @@ def _kinds(tree: Model) -> dict:
 def _from_model(source: str, name: str, model: Model) -> Loaded:
     """A tree Model (a URDF robot): its named frames are the points, every coordinate is an input."""
     joints = tuple(Joint(model.q_names[model.q_index[i]], model.joint_type[i], (model.q_names[model.q_index[i]],))
-                   for i in range(1, model.n_bodies) if model.joint_type[i] != "fixed")
+                   for i in range(1, model.n_bodies) if model.joint_type[i] != "fixed" and i not in model.coupled)
     points = {n: (model.names[f.body], np.asarray(f.p_BF, dtype=float)) for n, f in model.frames.items()}
     return Loaded(source, name, model, None, None, list(model.q_names), list(model.names[1:]), points, {}, joints,
                   _kinds(model))

@@ -29,6 +29,8 @@ AT_K = 36
 AT_R_MB = 45
 AT_P_MB = 54
 AT_H = 57
+AT_QS = 58
+AT_QO = 59
 TARGET_BODY = 0
 TARGET_LOCAL = 1
 TARGET_PATH_LEN = 2
@@ -271,6 +273,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 # R joint, no post placement: body_step(parent P, 'R', constants of i, False)
                 q_j = q[kq, j]
                 chk += q_j * 0.0
+                q_j = consts[i, AT_QS] * q_j + consts[i, AT_QO]
                 if abs(q_j) < SINCOS_BIG:
                     s, c = sincos(q_j)
                 else:
@@ -341,6 +344,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 if level >= 1:
                     qd_j = qd[kq, j]
                     chk += qd_j * 0.0
+                    qd_j = consts[i, AT_QS] * qd_j
                     w_WP_P_0 = w_WB_B[k, P, 0]
                     w_WP_P_1 = w_WB_B[k, P, 1]
                     w_WP_P_2 = w_WB_B[k, P, 2]
@@ -371,6 +375,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     if level >= 2:
                         qdd_j = qdd[kq, j]
                         chk += qdd_j * 0.0
+                        qdd_j = consts[i, AT_QS] * qdd_j
                         alpha_WP_P_0 = alpha_WB_B[k, P, 0]
                         alpha_WP_P_1 = alpha_WB_B[k, P, 1]
                         alpha_WP_P_2 = alpha_WB_B[k, P, 2]
@@ -392,6 +397,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 # R joint, with post placement: body_step(parent P, 'R', constants of i, True)
                 q_j = q[kq, j]
                 chk += q_j * 0.0
+                q_j = consts[i, AT_QS] * q_j + consts[i, AT_QO]
                 if abs(q_j) < SINCOS_BIG:
                     s, c = sincos(q_j)
                 else:
@@ -486,6 +492,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 if level >= 1:
                     qd_j = qd[kq, j]
                     chk += qd_j * 0.0
+                    qd_j = consts[i, AT_QS] * qd_j
                     w_WP_P_0 = w_WB_B[k, P, 0]
                     w_WP_P_1 = w_WB_B[k, P, 1]
                     w_WP_P_2 = w_WB_B[k, P, 2]
@@ -525,6 +532,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     if level >= 2:
                         qdd_j = qdd[kq, j]
                         chk += qdd_j * 0.0
+                        qdd_j = consts[i, AT_QS] * qdd_j
                         alpha_WP_P_0 = alpha_WB_B[k, P, 0]
                         alpha_WP_P_1 = alpha_WB_B[k, P, 1]
                         alpha_WP_P_2 = alpha_WB_B[k, P, 2]
@@ -554,6 +562,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 # P joint, no post placement: body_step(parent P, 'P', constants of i, False)
                 d = q[kq, j]
                 chk += d * 0.0
+                d = consts[i, AT_QS] * d + consts[i, AT_QO]
                 R_WP_00 = R_WB[k, P, 0, 0]
                 R_WP_01 = R_WB[k, P, 0, 1]
                 R_WP_02 = R_WB[k, P, 0, 2]
@@ -599,6 +608,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 if level >= 1:
                     qd_j = qd[kq, j]
                     chk += qd_j * 0.0
+                    qd_j = consts[i, AT_QS] * qd_j
                     w_WP_P_0 = w_WB_B[k, P, 0]
                     w_WP_P_1 = w_WB_B[k, P, 1]
                     w_WP_P_2 = w_WB_B[k, P, 2]
@@ -629,6 +639,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     if level >= 2:
                         qdd_j = qdd[kq, j]
                         chk += qdd_j * 0.0
+                        qdd_j = consts[i, AT_QS] * qdd_j
                         alpha_WP_P_0 = alpha_WB_B[k, P, 0]
                         alpha_WP_P_1 = alpha_WB_B[k, P, 1]
                         alpha_WP_P_2 = alpha_WB_B[k, P, 2]
@@ -651,6 +662,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 # P joint, with post placement: body_step(parent P, 'P', constants of i, True)
                 d = q[kq, j]
                 chk += d * 0.0
+                d = consts[i, AT_QS] * d + consts[i, AT_QO]
                 R_WP_00 = R_WB[k, P, 0, 0]
                 R_WP_01 = R_WB[k, P, 0, 1]
                 R_WP_02 = R_WB[k, P, 0, 2]
@@ -720,6 +732,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 if level >= 1:
                     qd_j = qd[kq, j]
                     chk += qd_j * 0.0
+                    qd_j = consts[i, AT_QS] * qd_j
                     w_WP_P_0 = w_WB_B[k, P, 0]
                     w_WP_P_1 = w_WB_B[k, P, 1]
                     w_WP_P_2 = w_WB_B[k, P, 2]
@@ -756,6 +769,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     if level >= 2:
                         qdd_j = qdd[kq, j]
                         chk += qdd_j * 0.0
+                        qdd_j = consts[i, AT_QS] * qdd_j
                         alpha_WP_P_0 = alpha_WB_B[k, P, 0]
                         alpha_WP_P_1 = alpha_WB_B[k, P, 1]
                         alpha_WP_P_2 = alpha_WB_B[k, P, 2]
@@ -786,12 +800,14 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 # H joint, no post placement: body_step(parent P, 'H', constants of i, False)
                 q_j = q[kq, j]
                 chk += q_j * 0.0
+                q_j = consts[i, AT_QS] * q_j + consts[i, AT_QO]
                 if abs(q_j) < SINCOS_BIG:
                     s, c = sincos(q_j)
                 else:
                     s, c = math.sin(q_j), math.cos(q_j)
                 d = q[kq, j]
                 chk += d * 0.0
+                d = consts[i, AT_QS] * d + consts[i, AT_QO]
                 R_WP_00 = R_WB[k, P, 0, 0]
                 R_WP_01 = R_WB[k, P, 0, 1]
                 R_WP_02 = R_WB[k, P, 0, 2]
@@ -866,6 +882,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 if level >= 1:
                     qd_j = qd[kq, j]
                     chk += qd_j * 0.0
+                    qd_j = consts[i, AT_QS] * qd_j
                     w_WP_P_0 = w_WB_B[k, P, 0]
                     w_WP_P_1 = w_WB_B[k, P, 1]
                     w_WP_P_2 = w_WB_B[k, P, 2]
@@ -899,6 +916,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     if level >= 2:
                         qdd_j = qdd[kq, j]
                         chk += qdd_j * 0.0
+                        qdd_j = consts[i, AT_QS] * qdd_j
                         alpha_WP_P_0 = alpha_WB_B[k, P, 0]
                         alpha_WP_P_1 = alpha_WB_B[k, P, 1]
                         alpha_WP_P_2 = alpha_WB_B[k, P, 2]
@@ -924,12 +942,14 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 # H joint, with post placement: body_step(parent P, 'H', constants of i, True)
                 q_j = q[kq, j]
                 chk += q_j * 0.0
+                q_j = consts[i, AT_QS] * q_j + consts[i, AT_QO]
                 if abs(q_j) < SINCOS_BIG:
                     s, c = sincos(q_j)
                 else:
                     s, c = math.sin(q_j), math.cos(q_j)
                 d = q[kq, j]
                 chk += d * 0.0
+                d = consts[i, AT_QS] * d + consts[i, AT_QO]
                 R_WP_00 = R_WB[k, P, 0, 0]
                 R_WP_01 = R_WB[k, P, 0, 1]
                 R_WP_02 = R_WB[k, P, 0, 2]
@@ -1028,6 +1048,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 if level >= 1:
                     qd_j = qd[kq, j]
                     chk += qd_j * 0.0
+                    qd_j = consts[i, AT_QS] * qd_j
                     w_WP_P_0 = w_WB_B[k, P, 0]
                     w_WP_P_1 = w_WB_B[k, P, 1]
                     w_WP_P_2 = w_WB_B[k, P, 2]
@@ -1070,6 +1091,7 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     if level >= 2:
                         qdd_j = qdd[kq, j]
                         chk += qdd_j * 0.0
+                        qdd_j = consts[i, AT_QS] * qdd_j
                         alpha_WP_P_0 = alpha_WB_B[k, P, 0]
                         alpha_WP_P_1 = alpha_WB_B[k, P, 1]
                         alpha_WP_P_2 = alpha_WB_B[k, P, 2]
@@ -1345,19 +1367,22 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                     w_0 = t14
                     w_1 = t10
                     w_2 = t12
+                # a coupled joint adds qs × its unit-rate column to its coordinate's (J starts at 0)
+                qs = consts[i, AT_QS]
+                v_0, v_1, v_2, w_0, w_1, w_2 = qs * v_0, qs * v_1, qs * v_2, qs * w_0, qs * w_1, qs * w_2
                 if targets[g, TARGET_LOCAL]:
-                    # rows in the target body's frame: R_Wbᵀ v, R_Wbᵀ w
-                    J[k, g, 0, j] = R_Wb_00*v_0 + R_Wb_10*v_1 + R_Wb_20*v_2
-                    J[k, g, 1, j] = R_Wb_01*v_0 + R_Wb_11*v_1 + R_Wb_21*v_2
-                    J[k, g, 2, j] = R_Wb_02*v_0 + R_Wb_12*v_1 + R_Wb_22*v_2
-                    J[k, g, 3, j] = R_Wb_00*w_0 + R_Wb_10*w_1 + R_Wb_20*w_2
-                    J[k, g, 4, j] = R_Wb_01*w_0 + R_Wb_11*w_1 + R_Wb_21*w_2
-                    J[k, g, 5, j] = R_Wb_02*w_0 + R_Wb_12*w_1 + R_Wb_22*w_2
+                    # rows in the target body's frame: R_Wbᵀ v, R_Wbᵀ w (added: J starts at 0)
+                    J[k, g, 0, j] += R_Wb_00*v_0 + R_Wb_10*v_1 + R_Wb_20*v_2
+                    J[k, g, 1, j] += R_Wb_01*v_0 + R_Wb_11*v_1 + R_Wb_21*v_2
+                    J[k, g, 2, j] += R_Wb_02*v_0 + R_Wb_12*v_1 + R_Wb_22*v_2
+                    J[k, g, 3, j] += R_Wb_00*w_0 + R_Wb_10*w_1 + R_Wb_20*w_2
+                    J[k, g, 4, j] += R_Wb_01*w_0 + R_Wb_11*w_1 + R_Wb_21*w_2
+                    J[k, g, 5, j] += R_Wb_02*w_0 + R_Wb_12*w_1 + R_Wb_22*w_2
                 else:
-                    J[k, g, 0, j] = v_0
-                    J[k, g, 1, j] = v_1
-                    J[k, g, 2, j] = v_2
-                    J[k, g, 3, j] = w_0
-                    J[k, g, 4, j] = w_1
-                    J[k, g, 5, j] = w_2
+                    J[k, g, 0, j] += v_0
+                    J[k, g, 1, j] += v_1
+                    J[k, g, 2, j] += v_2
+                    J[k, g, 3, j] += w_0
+                    J[k, g, 4, j] += w_1
+                    J[k, g, 5, j] += w_2
     return chk

@@ -172,12 +172,14 @@ def _state_reads(arrays, row: str, levels) -> list:
 
 #: the joint inputs of the step, and how the kernel gets them: (c, s) = (cos q, sin q), d = q, q̇, q̈
 _C, _S, _D, _QD, _QDD = sympy.symbols("c s d qd_j qdd_j", real=True)
+#: (a coupled joint's value is qs·q + qo, its rates qs·q̇, qs·q̈: the consts columns AT_QS, AT_QO)
 _JOINT_READS = [
-    _Read((_C, _S), 0, ("q_j = q[kq, j]", "chk += q_j * 0.0", "if abs(q_j) < SINCOS_BIG:",
-                        "    s, c = sincos(q_j)", "else:", "    s, c = math.sin(q_j), math.cos(q_j)")),
-    _Read((_D,), 0, ("d = q[kq, j]", "chk += d * 0.0")),
-    _Read((_QD,), 1, ("qd_j = qd[kq, j]", "chk += qd_j * 0.0")),
-    _Read((_QDD,), 2, ("qdd_j = qdd[kq, j]", "chk += qdd_j * 0.0")),
+    _Read((_C, _S), 0, ("q_j = q[kq, j]", "chk += q_j * 0.0", "q_j = consts[i, AT_QS] * q_j + consts[i, AT_QO]",
+                        "if abs(q_j) < SINCOS_BIG:", "    s, c = sincos(q_j)", "else:",
+                        "    s, c = math.sin(q_j), math.cos(q_j)")),
+    _Read((_D,), 0, ("d = q[kq, j]", "chk += d * 0.0", "d = consts[i, AT_QS] * d + consts[i, AT_QO]")),
+    _Read((_QD,), 1, ("qd_j = qd[kq, j]", "chk += qd_j * 0.0", "qd_j = consts[i, AT_QS] * qd_j")),
+    _Read((_QDD,), 2, ("qdd_j = qdd[kq, j]", "chk += qdd_j * 0.0", "qdd_j = consts[i, AT_QS] * qdd_j")),
 ]
 
 
@@ -239,8 +241,9 @@ def _in_body(indent: int) -> list:
     R, v, w = _symbols("R_Wb", (3, 3)), _symbols("v", (3,)), _symbols("w", (3,))
     outputs = [(0, f"J[k, g, {3 * m + n}, j]", e) for m, x in enumerate((v, w))
                for n, e in enumerate(matvec(transpose(R), x))]
-    return [f"{'    ' * indent}# rows in the target body's frame: R_Wbᵀ v, R_Wbᵀ w"] + \
-        _body(_reduce([], outputs), indent, (0,))
+    lines = _body(_reduce([], outputs), indent, (0,))
+    return [f"{'    ' * indent}# rows in the target body's frame: R_Wbᵀ v, R_Wbᵀ w (added: J starts at 0)"] + \
+        [ln.replace("] = ", "] += ", 1) if ln.lstrip().startswith("J[") else ln for ln in lines]
 
 
 # ----------------------------------------------------------------------------- the module
@@ -289,15 +292,18 @@ def kernel(bodies, consts, q, qd, qdd, level, targets, points, out, J, start, st
                 j = bodies[i, BODY_Q_COL]
                 case = bodies[i, BODY_CASE]
 @COLUMNS@
+                # a coupled joint adds qs × its unit-rate column to its coordinate's (J starts at 0)
+                qs = consts[i, AT_QS]
+                v_0, v_1, v_2, w_0, w_1, w_2 = qs * v_0, qs * v_1, qs * v_2, qs * w_0, qs * w_1, qs * w_2
                 if targets[g, TARGET_LOCAL]:
 @IN_BODY@
                 else:
-                    J[k, g, 0, j] = v_0
-                    J[k, g, 1, j] = v_1
-                    J[k, g, 2, j] = v_2
-                    J[k, g, 3, j] = w_0
-                    J[k, g, 4, j] = w_1
-                    J[k, g, 5, j] = w_2
+                    J[k, g, 0, j] += v_0
+                    J[k, g, 1, j] += v_1
+                    J[k, g, 2, j] += v_2
+                    J[k, g, 3, j] += w_0
+                    J[k, g, 4, j] += w_1
+                    J[k, g, 5, j] += w_2
     return chk
 '''
 

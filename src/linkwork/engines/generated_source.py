@@ -157,9 +157,9 @@ def _kernel_lines(level: str, syms, program, outs, names) -> list:
     L = [f"@numba.njit({_OPTS}, fastmath={{'contract'}})",
          f"def kernel({', '.join(list(inputs) + list(LEVELS[level]) + ['lo', 'hi'])}):",
          "    # rows 0..hi-lo of the inputs are configurations lo..hi of the results", "    chk = 0.0"]
-    trig, rest = {}, []
-    for s, e in program:
-        if isinstance(e, (sympy.sin, sympy.cos)) and e.args[0] in names:
+    trig, rest, angles = {}, [], set(syms[0])
+    for s, e in program:                       # sin/cos of a coordinate (not of a coupled joint's m q + o)
+        if isinstance(e, (sympy.sin, sympy.cos)) and e.args[0] in angles:
             trig.setdefault(e.args[0], {})[type(e).__name__] = names[s]
         else:
             rest.append((s, e))

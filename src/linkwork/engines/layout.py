@@ -9,7 +9,8 @@
 :class:`~linkwork.kinematics.BodyConstants` flattened field by field (matrices
 row-major) at the columns ``LAYOUT[field]`` — z, R_PJ, p_PJ, then Rodrigues'
 constants u = R_PJ z, A = R_PJ z zᵀ, B = R_PJ − A, K = R_PJ [z]× (the model's
-``axis_P``, ``rod_A/B/K``), then the post placement R_MB, p_MB, then the helical pitch h.
+``axis_P``, ``rod_A/B/K``), then the post placement R_MB, p_MB, then the helical pitch h,
+then the coupling qs, qo (a joint's value is qs·q + qo, its rates × qs).
 
 ``targets`` (n_targets, len(TARGET_COLUMNS) + max(nq, 1)) int64 and ``points`` (n_targets, 3)
 float64, one row per Jacobian target (a point r on body b):
@@ -20,7 +21,7 @@ The generated kernel (``_generic_kernel.py``) reads these tables through constan
 printed from the names below — nowhere else is a column offset written.
 
 >>> LAYOUT["R_PJ"], WIDTH, CASES[CASE_INDEX[("R", True)]]
-(slice(3, 12, None), 58, ('R', True))
+(slice(3, 12, None), 60, ('R', True))
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ __all__ = ["BODY_COLUMNS", "CONSTANT_SHAPES", "LAYOUT", "WIDTH", "TARGET_COLUMNS
 BODY_COLUMNS = ("parent", "case", "q_col")
 #: shape of each BodyConstants field, in the order of the ``consts`` row
 CONSTANT_SHAPES = MappingProxyType({"z": (3,), "R_PJ": (3, 3), "p_PJ": (3,), "u": (3,), "A": (3, 3),
-                                    "B": (3, 3), "K": (3, 3), "R_MB": (3, 3), "p_MB": (3,), "h": ()})
+                                    "B": (3, 3), "K": (3, 3), "R_MB": (3, 3), "p_MB": (3,), "h": (),
+                                    "qs": (), "qo": ()})
 if tuple(CONSTANT_SHAPES) != BodyConstants._fields:      # pragma: no cover - a guard for whoever edits either
     raise ImportError("engines.layout.CONSTANT_SHAPES must list kinematics.BodyConstants' fields in order")
 

@@ -28,7 +28,7 @@ that order ``perm``:
     q_pin = q_lw[..., perm]        J_pin = J_lw[..., perm]
 
 For models made with :class:`~linkwork.model.ModelBuilder` or
-:func:`~linkwork.from_dh` the order is the identity.
+:func:`~linkwork.from_dh` the order is the identity; coupled (mimic) joints have no column there.
 
 Axes along x, y or z of the joint frame use Pinocchio's RX/RY/RZ (PX/PY/PZ)
 joints when the axis is exactly +x, +y or +z, otherwise the ``…Unaligned`` joints.
@@ -66,8 +66,9 @@ def pinocchio_q_order(model: Model) -> np.ndarray:
     >>> pinocchio_q_order(lw.mechanisms.planar_3r(1.0, 1.0, 1.0)).tolist()
     [0, 1, 2]
     """
-    return np.array([model.q_index[i] for i in range(1, model.n_bodies) if model.joint_type[i] != "fixed"],
-                    dtype=int)
+    coupled = set(model.coupled)                  # mimic joints have no coordinate of their own there either
+    return np.array([model.q_index[i] for i in range(1, model.n_bodies)
+                     if model.joint_type[i] != "fixed" and i not in coupled], dtype=int)
 
 
 def _import_pinocchio():
@@ -101,7 +102,8 @@ def to_pinocchio(model: Model):
     Pinocchio operational frame that coincides with linkwork body i.  Pinocchio's
     joint coordinates are linkwork's in the order :func:`pinocchio_q_order`.
     Joint limits are copied to ``lowerPositionLimit``/``upperPositionLimit``; a helical joint
-    becomes ``JointModelHelicalUnaligned(axis, pitch)``.
+    becomes ``JointModelHelicalUnaligned(axis, pitch)``; a coupled joint (``model.coupled``) becomes a
+    ``JointModelMimic`` of its coordinate's first joint (``pinocchio.transformJointIntoMimic``, Pinocchio ≥ 3.4).
     Raises :class:`~linkwork.ModelError` for a symbolic model and ``ImportError``
     when Pinocchio is missing.
     """
@@ -112,6 +114,7 @@ def to_pinocchio(model: Model):
                          "(substitute numbers first, e.g. planar_3r(1.0, 1.0, 1.0))")
     pin = _import_pinocchio()
 
+    mimics = _mimic_references(pin, model)
     nb = model.n_bodies
     pm = pin.Model()
     pm.name = "linkwork"
@@ -130,6 +133,8 @@ def to_pinocchio(model: Model):
             T_CB[i] = placement * T_MB
         else:
             lo, hi = (float(x) for x in model.q_limits[model.q_index[i]])
+            if i in mimics:
+                lo, hi = -np.inf, np.inf
             jm = _joint_model(pin, jt, np.asarray(model.axis[i], float), float(model.pitch[i]))
             carrier[i] = pm.addJoint(carrier[P], jm, placement, model.names[i], inf, inf,
                                      np.array([lo]), np.array([hi]))
@@ -141,4 +146,30 @@ def to_pinocchio(model: Model):
         T_BF = pin.SE3(np.asarray(f.R_BF, float), np.asarray(f.p_BF, float))
         pm.addFrame(pin.Frame(name, carrier[f.body], frame_ids[f.body], T_CB[f.body] * T_BF,
                               pin.FrameType.OP_FRAME), False)
+    for i, ref in mimics.items():
+        pm = pin.transformJointIntoMimic(pm, carrier[ref], carrier[i], float(model.q_scale[i]),
+                                         float(model.q_offset[i]))
     return pm, frame_ids
+
+
+def _mimic_references(pin, model: Model) -> dict:
+    """coupled body -> the body whose joint it mimics (its coordinate's first joint, which must be plain)."""
+    if not model.coupled:
+        return {}
+    if not hasattr(pin, "transformJointIntoMimic"):            # pragma: no cover - depends on the version
+        raise ModelError(f"to_pinocchio: this Pinocchio ({pin.__version__}) has no mimic joints "
+                         "(JointModelMimic, Pinocchio ≥ 3.4); bodies "
+                         f"{[model.names[i] for i in model.coupled]} have coupled joints")
+    helical = [model.names[i] for i in model.coupled if model.joint_type[i] == "H"]
+    if helical:                     # JointModelMimic of a helical joint crashes Pinocchio 4.1's forwardKinematics
+        raise ModelError(f"to_pinocchio: bodies {helical} have coupled helical joints, which Pinocchio's mimic "
+                         "joint does not take (lock them, or load the URDF with mimic='independent')")
+    first = {}
+    for i in range(1, model.n_bodies):
+        if model.joint_type[i] != "fixed":
+            first.setdefault(model.q_index[i], i)
+    bad = [model.names[i] for i in first.values() if i in model.coupled]
+    if bad:
+        raise ModelError(f"to_pinocchio: the first joints of bodies {bad} are coupled (q_scale ≠ 1 or "
+                         "q_offset ≠ 0); a Pinocchio mimic joint needs a plain joint to mimic")
+    return {i: first[model.q_index[i]] for i in model.coupled}

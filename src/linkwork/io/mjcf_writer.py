@@ -244,6 +244,10 @@ def to_mjcf(model_or_mechanism, name: str | None = None, *, radius: float | None
     else:
         raise ModelError(f"to_mjcf writes a linkwork Model or Mechanism, got {type(x).__name__}")
     arr = numeric_arrays(tree, "to_mjcf")
+    if tree.coupled:
+        raise ModelError(f"to_mjcf: bodies {[tree.names[i] for i in tree.coupled]} have coupled (mimic) joints; "
+                         "MJCF's <equality joint> is a soft constraint on a joint of its own, not a coupled "
+                         "coordinate, so it is not written (save as URDF: <mimic>, or lock the coordinate)")
     if "world" in tree.names:
         raise ModelError("to_mjcf: a body named 'world' (MuJoCo's name for the world body); rename it")
     if radius is None:

@@ -27,7 +27,8 @@ Not representable (a :class:`~linkwork.errors.ModelError` names them):
 ``floating`` and ``planar`` joints, closed loops (a link that is the child of two
 joints: describe such mechanisms with the closed-loop API), and ``<mimic>``
 joints unless ``mimic="independent"`` asks for each mimic joint to get its own
-free coordinate (what Pinocchio's ``buildModelFromUrdf`` does by default).
+free coordinate (what Pinocchio's ``buildModelFromUrdf`` does by default) or
+``mimic="coupled"`` keeps it as θ = multiplier·q_ref + offset (no coordinate of its own).
 A revolute or prismatic joint without ``<limit>`` gets limits (−∞, ∞) (the URDF
 spec requires the element; a ``<limit>`` without ``lower``/``upper`` means 0, as
 the spec says).  Visual, collision, inertial, transmission, gazebo and sensor
@@ -94,7 +95,7 @@ _UNSUPPORTED = {
                 "free motion explicitly (3 P + 3 R bodies)",
     "planar": "a planar joint has 3 degrees of freedom; model it explicitly (2 P + 1 R bodies)",
 }
-_MIMIC_MODES = ("error", "independent")
+_MIMIC_MODES = ("error", "independent", "coupled")
 
 
 class _Doc:
@@ -183,7 +184,9 @@ def load_urdf(path_or_string, *, root: str | None = None, mimic: str = "error", 
     the identity), which also picks one tree out of a file with several roots.
     ``mimic``: ``"error"`` (default) refuses ``<mimic>`` joints, naming them;
     ``"independent"`` gives each mimic joint its own coordinate, ignoring the
-    coupling (Pinocchio's default).  ``rename``: a mapping link name -> body name, e.g.
+    coupling (Pinocchio's default); ``"coupled"`` keeps the coupling: the mimic joint gets no
+    coordinate, its value is multiplier·q_ref + offset (``model.q_scale``, ``model.q_offset``; a mimic
+    of a mimic is composed, a cycle or an unknown joint refused).  ``rename``: a mapping link name -> body name, e.g.
     ``{"ground": "ground_link"}`` for a link named like linkwork's reserved body 0 (``"ground"``)
     that is not the root.  ``lock``: a mapping joint coordinate -> value (rad or m) whose joints are
     fixed at those values (:func:`linkwork.lock_joints`, e.g. ``{"panda_finger_joint1": 0.04}``).
@@ -369,8 +372,9 @@ def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str, 
                            f"{doc.lines.get(j['el'])})" for j in mimics)
         raise ModelError(f"{doc.source}: mimic joints are not supported: {listed}. A linkwork tree has one "
                          "free coordinate per joint; pass mimic='independent' (CLI: --mimic independent) to give each mimic joint its "
-                         "own coordinate (ignoring the coupling, as Pinocchio does by default), or impose "
-                         "q = multiplier·q_ref + offset yourself")
+                         "own coordinate (ignoring the coupling, as Pinocchio does by default), or "
+                         "mimic='coupled' (CLI: --mimic coupled) to keep q = multiplier·q_ref + offset")
+    coupled = _couplings(doc, parent_joint, order, mimics) if mimic == "coupled" else {}
     b = ModelBuilder()
     if name[root] != "ground":
         b.add_body(name[root], "ground", "fixed")
@@ -392,11 +396,45 @@ def _build(doc: _Doc, links: dict, order: list, parent_joint: dict, mimic: str, 
             except ModelError:
                 raise doc.error(ax_el, f"joint axis {axis.tolist()} is zero; give a non-zero direction", el) from None
             kw = dict(axis=axis, q_name=j["name"], limits=_limits(doc, el, j["type"]))
+            if j["name"] in coupled:
+                kw["q_name"], m, o = coupled[j["name"]]
+                kw.update(limits=None, mimic=(m, o))
         try:
             b.add_body(name[link], name[j["parent"]], jt, xyz=xyz, rpy=rpy, **kw)
         except ModelError as e:                            # e.g. a link named like an earlier one
             raise doc.error(el, str(e)) from None
     return b.build()
+
+
+def _couplings(doc: _Doc, parent_joint: dict, order: list, mimics: list) -> dict:
+    """mimic joint name -> (reference joint, multiplier, offset), a chain of mimics resolved to the first
+    joint that mimics none (θ = m₁(m₂ q + o₂) + o₁); ModelError for an unknown, fixed, later or cyclic
+    reference."""
+    joints = {parent_joint[c]["name"]: (k, parent_joint[c]) for k, c in enumerate(order[1:])}
+    direct = {}
+    for j in mimics:
+        el = j["el"].find("mimic")
+        ref = el.get("joint")
+        if ref not in joints:
+            raise doc.error(el, f"mimics joint {ref!r}, which is not a joint of the loaded tree", j["el"])
+        if not JOINTS[URDF_JOINT_TYPES[joints[ref][1]["type"]]].dof:
+            raise doc.error(el, f"mimics the fixed joint {ref!r}", j["el"])
+        direct[j["name"]] = (ref, _number(doc, el, "multiplier", 1.0, j["el"]),
+                             _number(doc, el, "offset", 0.0, j["el"]), el, j["el"])
+    out = {}
+    for name, (ref, m, o, el, jel) in direct.items():
+        seen = [name]
+        while ref in direct:                      # a mimic of a mimic: compose the couplings
+            if ref in seen:
+                raise doc.error(el, f"the mimic joints {seen} mimic each other in a cycle", jel)
+            seen.append(ref)
+            ref, m2, o2 = direct[ref][:3]
+            m, o = m * m2, m * o2 + o
+        if joints[ref][0] > joints[name][0]:
+            raise doc.error(el, f"mimics {ref!r}, which comes after it in the tree's order; coupled joints need "
+                                "their reference joint first (or use mimic='independent')", jel)
+        out[name] = (ref, m, o)
+    return out
 
 
 def _limits(doc: _Doc, el, jtype: str):

@@ -17,6 +17,8 @@ the coordinate ``q_names[k]``      the joint's ``name``
 a post placement T_MB ≠ I          an extra link ``B__M`` (the moved joint frame M) and a fixed
                                    joint ``B__post`` from it to ``B`` with origin T_MB
 a named frame ``F`` on ``B``       a link ``F`` on a fixed joint ``F__frame`` with origin (R_BF, p_BF)
+a coupled joint (``coupled``)      a joint ``B__mimic`` with ``<mimic joint=q multiplier offset>`` (read
+                                   back with ``mimic="coupled"``), limits q_scale·limits + q_offset
 =================================  =============================================================
 
 An infinite side of a limit that URDF must write as a number (a prismatic joint, a half-open
@@ -160,15 +162,21 @@ def to_urdf(model: Model, name: str = "robot") -> str:
     joints: list = []
     taken_links = set(model.names) | set(model.frames)
     taken_joints = set(model.q_names)
+    coupled = _mimics(model)
     for i in range(1, model.n_bodies):
         body, parent = model.names[i], model.names[model.parent[i]]
         post = not _is_identity(arr["R_MB"][i], arr["p_MB"][i])
         child = unique_name(f"{body}__M", taken_links) if post else body
         links.append(child)
-        jt = model.joint_type[i]
-        jname = model.q_names[model.q_index[i]] if jt != "fixed" else unique_name(f"{body}__joint", taken_joints)
-        joints.append(_joint(jname, jt, parent, child, arr["R_PJ"][i], arr["p_PJ"][i], arr["axis"][i],
-                             None if jt == "fixed" else arr["q_limits"][model.q_index[i]]))
+        jt, k = model.joint_type[i], model.q_index[i]
+        lim = None if jt == "fixed" else arr["q_limits"][k]
+        if i in coupled:                                   # a coupled joint: <mimic>, limits mapped
+            jname, m, o = unique_name(f"{body}__mimic", taken_joints), model.q_scale[i], model.q_offset[i]
+            lim = np.sort(m * lim + o) if np.isfinite(lim).all() else None
+        else:
+            jname = model.q_names[k] if jt != "fixed" else unique_name(f"{body}__joint", taken_joints)
+        joints.append(_joint(jname, jt, parent, child, arr["R_PJ"][i], arr["p_PJ"][i], arr["axis"][i], lim,
+                             (model.q_names[k], m, o) if i in coupled else None))
         if post:
             links.append(body)
             joints.append(_joint(unique_name(f"{body}__post", taken_joints), "fixed", child, body,
@@ -186,8 +194,21 @@ def to_urdf(model: Model, name: str = "robot") -> str:
     return "\n".join(out) + "\n"
 
 
-def _joint(name, jt, parent, child, R, p, axis=None, limits=None) -> list:
-    """The lines of one ``<joint>`` element."""
+def _mimics(model: Model) -> set:
+    """The coupled bodies (written with ``<mimic>``); ModelError when a coordinate's first joint is coupled
+    (URDF's mimic needs a plain reference joint)."""
+    first = {}
+    for i in range(1, model.n_bodies):
+        first.setdefault(model.q_index[i], i)
+    bad = [model.names[i] for i in first.values() if i in model.coupled]
+    if bad:
+        raise ModelError(f"to_urdf: the first joints of bodies {bad} are coupled (q_scale ≠ 1 or q_offset ≠ 0); "
+                         "a URDF <mimic> needs a plain joint of the coordinate to mimic")
+    return set(model.coupled)
+
+
+def _joint(name, jt, parent, child, R, p, axis=None, limits=None, mimic=None) -> list:
+    """The lines of one ``<joint>`` element (``mimic``: (reference joint, multiplier, offset))."""
     lo, hi = (-math.inf, math.inf) if limits is None else (float(limits[0]), float(limits[1]))
     kind = {"fixed": "fixed", "P": "prismatic"}.get(jt) or ("continuous" if (lo, hi) == (-math.inf, math.inf)
                                                              else "revolute")
@@ -200,6 +221,9 @@ def _joint(name, jt, parent, child, R, p, axis=None, limits=None) -> list:
         lines.append(xml_element("limit", {"lower": numbers_text([max(lo, -UNBOUNDED)]),
                                            "upper": numbers_text([min(hi, UNBOUNDED)]),
                                            "effort": "0", "velocity": "0"}, 2))
+    if mimic is not None:
+        lines.append(xml_element("mimic", {"joint": mimic[0], "multiplier": numbers_text([mimic[1]]),
+                                           "offset": numbers_text([mimic[2]])}, 2))
     return lines + ["  </joint>"]
 
 

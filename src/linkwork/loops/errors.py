@@ -29,7 +29,11 @@ class NoAssemblyError(ConvergenceError):
 
 def refuse_helical(tree, what: str) -> None:
     """ModelError naming the helical ('H') joints of a loop's spanning ``tree`` (a Model), if any:
-    θ and h·θ together are not polynomial in (cos θ, sin θ), so ``what`` cannot take them."""
+    θ and h·θ together are not polynomial in (cos θ, sin θ), so ``what`` cannot take them; likewise coupled
+    (mimic) joints, m·θ + o."""
+    coupled = [tree.names[i] for i in getattr(tree, "coupled", ())]
+    if coupled:
+        raise ModelError(f"{what} cannot take coupled (mimic) joints ({', '.join(map(repr, coupled))})")
     helical = [tree.names[i] for i in range(1, tree.n_bodies) if tree.joint_type[i] == "H"]
     if helical:
         raise ModelError(f"{what} cannot take helical joints ({', '.join(map(repr, helical))}): the closure is "

@@ -229,7 +229,8 @@ def _start(model, guess, batch):
 def _nearest_turn(model: Model, q, q0):
     """Unlimited revolute coordinates moved by whole turns to within π of the guess (the same pose)."""
     cols = [model.q_index[i] for i in range(1, model.n_bodies) if model.joint_type[i] == "R"]
-    cols = [c for c in cols if not np.all(np.isfinite(model.q_limits[c]))]
+    cols = [c for c in cols if not np.all(np.isfinite(model.q_limits[c]))
+            and c not in {model.q_index[i] for i in model.coupled}]       # a coupled joint's turn is m·2π
     if cols:
         d = q[:, cols] - q0[:, cols]
         q[:, cols] = q0[:, cols] + (d - 2 * np.pi * np.round(d / (2 * np.pi)))

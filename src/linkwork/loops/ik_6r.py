@@ -182,6 +182,9 @@ def _axes(model: Model, frame: str):
     f = model.frame(frame)
     path = model.ancestors(f.body)[1:]
     moving = [i for i in path if model.joint_type[i] != "fixed"]
+    if model.coupled:
+        raise InputError("the general 6R family needs six independent revolute joints; bodies "
+                         f"{[model.names[i] for i in model.coupled]} have coupled (mimic) joints")
     if len(moving) != 6 or any(model.joint_type[i] != "R" for i in moving):
         raise InputError(f"the general 6R family needs six revolute joints between the ground and {frame!r}, got "
                          f"{[model.joint_type[i] for i in moving]}")

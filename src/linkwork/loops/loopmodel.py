@@ -308,6 +308,11 @@ class LoopModel:
     lengths: tuple
     plan: ClosurePlan
 
+    def __post_init__(self):
+        if isinstance(self.tree, Model) and self.tree.coupled:      # the closure rows read one joint per column
+            raise ModelError(f"a closed-loop mechanism cannot take coupled (mimic) joints (bodies "
+                             f"{[self.tree.names[i] for i in self.tree.coupled]} of its spanning tree)")
+
     @property
     def q_names(self) -> tuple:
         return self.tree.q_names

@@ -36,6 +36,9 @@ def mechanism_from_model(model: Model, name: str = "mechanism") -> Mechanism:
     """
     if not isinstance(model, Model):
         raise ModelError(f"mechanism_from_model expects a Model, got {type(model).__name__}")
+    if model.coupled:
+        raise ModelError(f"mechanism_from_model: bodies {[model.names[i] for i in model.coupled]} have coupled "
+                         "(mimic) joints, which a Mechanism (one coordinate per joint) cannot hold")
     m = Mechanism(name)
     used = set(model.q_names)
     for i in range(1, model.n_bodies):
