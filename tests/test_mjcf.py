@@ -138,8 +138,11 @@ def _ball(angles, rates, accs):
 
 
 def _mj_state(mm, d, model, q, qd, qdd):
-    """Put linkwork's (q, q̇, q̈) into MuJoCo's qpos/qvel/qacc, joint by joint name."""
+    """Put linkwork's (q, q̇, q̈) into MuJoCo's qpos/qvel/qacc, joint by joint name (a free joint stays at
+    qpos0, at rest: linkwork's floating="fixed")."""
     for j in range(mm.njnt):
+        if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            continue
         name = mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
         qa, va = mm.jnt_qposadr[j], mm.jnt_dofadr[j]
         if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
@@ -489,19 +492,8 @@ def test_dm_control_suite_models_agree_with_mujoco(name, tmp_path, monkeypatch):
     rng = np.random.default_rng(len(name))
     for _ in range(2):
         q, qd, qdd = rng.uniform(-1, 1, (3, model.nq))
-        d = mujoco.MjData(mm)
-        d.qpos[:] = mm.qpos0
-        for j in range(mm.njnt):
-            if j in free:
-                continue
-            jn = mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
-            qa, va = mm.jnt_qposadr[j], mm.jnt_dofadr[j]
-            if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
-                cols = [model.q_position(f"{jn}_{k}") for k in (1, 2, 3)]
-                d.qpos[qa:qa + 4], d.qvel[va:va + 3], d.qacc[va:va + 3] = _ball(q[cols], qd[cols], qdd[cols])
-            else:
-                c = model.q_position(jn)
-                d.qpos[qa], d.qvel[va], d.qacc[va] = q[c], qd[c], qdd[c]
+        d = mujoco.MjData(mm)                    # qpos = qpos0: the free joints where the file puts them
+        _mj_state(mm, d, model, q, qd, qdd)
         for fn in (mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_rnePostConstraint):
             fn(mm, d)
         kin = lw.kinematics(model, q, qd, qdd)
