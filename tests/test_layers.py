@@ -43,10 +43,10 @@ FLOOR_OF = {
     # model: the joint room, the frozen Model and its builders, reduction (merge_fixed)
     "joints": "model", "model": "model", "dh": "model", "reduction": "model", "poe": "model", "ets": "model",
     # kinematics: the one body step and everything that is the step run on a model
-    "kinematics": "kinematics", "points": "kinematics", "jacobians": "kinematics", "jacobian_family": "kinematics", "poe_jacobians": "kinematics", "platform": "kinematics",
+    "kinematics": "kinematics", "points": "kinematics", "jacobians": "kinematics",  "poe_jacobians": "kinematics", "platform": "kinematics",
     "symbolic": "kinematics", "framemotion": "kinematics", "frames": "kinematics",
     # engines: batch driver, SymPy -> code printers, the numpy / generic / generated engines
-    "engines": "engines", "fast": "engines", "compiled": "engines", "codegen": "engines", "homotopy": "engines",
+    "engines": "engines", "jacobian_family": "engines", "fast": "engines", "compiled": "engines", "codegen": "engines", "homotopy": "engines",
     # loops: mechanisms, closure, solver, motion, singularities, mobility
     "loops": "loops", "mobility": "loops",
     # io: files in and out, bridges to other libraries, the shipped mechanisms, testing helpers

@@ -36,7 +36,8 @@ import numpy as np
 from . import backend as bk
 from .errors import InputError, ModelError
 from .jacobians import frame_arg, jacobian, resolve_target
-from .kinematics import Kinematics, joint_vector, kinematics
+from .engines.dispatch import kinematics as dispatch_kinematics
+from .kinematics import Kinematics, joint_vector
 from .model import Model
 from .points import point_kinematics
 from .so3 import cross, matvec, transpose
@@ -97,6 +98,17 @@ def _dot_columns(model: Model, ku: Kinematics, km: Kinematics, b: int, r, world:
         lin = matvec(R_BW, lin) - cross(wB, matvec(R_BW, u))
         ang = matvec(R_BW, ang) - cross(wB, matvec(R_BW, om))
     return np.concatenate([lin, ang], axis=-1)
+
+
+def kinematics(model: Model, q, qd) -> Kinematics:
+    """The recursion's poses and velocities at q (..., 1, nq) for the rates qd (..., k, nq), on the engine
+    ``engine="auto"`` picks (a compiled kernel for large numeric batches, the NumPy reference otherwise):
+    q broadcast to the rates' shape first, as the compiled engines take equal shapes."""
+    if model.is_symbolic or bk.is_symbolic(q, qd):
+        return dispatch_kinematics(model, q, qd, engine="numpy")
+    shape = np.broadcast_shapes(np.shape(q), np.shape(qd))
+    return dispatch_kinematics(model, np.ascontiguousarray(np.broadcast_to(q, shape)),
+                               np.ascontiguousarray(np.broadcast_to(qd, shape)))
 
 
 def _unit_rates(model: Model, q, *more):
