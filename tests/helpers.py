@@ -303,3 +303,30 @@ def same_fields(a, b):
         x, y = np.asarray(a[k]), np.asarray(b[k])
         assert x.shape == y.shape and x.dtype == y.dtype, k
         assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
+
+
+def assert_bodies_match_pinocchio(model, seed: int = 9, atol: float = 1e-11) -> None:
+    """Every body's pose, velocity and classical acceleration (LOCAL) of ``model`` at three random states
+    equal Pinocchio's on the model of ``linkwork.interop.to_pinocchio`` (an independent implementation)."""
+    import numpy as np
+    import pinocchio as pin
+
+    import linkwork as lw
+    from linkwork.interop import pinocchio_q_order, to_pinocchio
+
+    pm, fids = to_pinocchio(model)
+    perm = pinocchio_q_order(model)
+    q, qd, qdd = lw.testing.random_state(model, (3,), seed=seed)
+    kin = lw.kinematics(model, q, qd, qdd, engine="numpy")
+    data = pm.createData()
+    for s in range(3):
+        pin.forwardKinematics(pm, data, q[s, perm], qd[s, perm], qdd[s, perm])
+        pin.updateFramePlacements(pm, data)
+        for b in range(1, model.n_bodies):
+            M = data.oMf[fids[b]]
+            vel = pin.getFrameVelocity(pm, data, fids[b], pin.LOCAL)
+            acc = pin.getFrameClassicalAcceleration(pm, data, fids[b], pin.LOCAL)
+            for got, want in ((kin.R_WB[s, b], M.rotation), (kin.p_WB[s, b], M.translation),
+                              (kin.v_WB_B[s, b], vel.linear), (kin.w_WB_B[s, b], vel.angular),
+                              (kin.a_WB_B[s, b], acc.linear), (kin.alpha_WB_B[s, b], acc.angular)):
+                assert np.abs(got - want).max() < atol, (s, model.names[b])

@@ -14,7 +14,7 @@ import linkwork as lw
 from linkwork.errors import ModelError
 from linkwork.so3 import rpy_to_R
 
-from helpers import central
+from helpers import assert_bodies_match_pinocchio, central
 
 TOL = 1e-12
 
@@ -147,7 +147,6 @@ def _engine_cases():
 
 
 def test_generic_kernel_equals_the_numpy_recursion():
-    pytest.importorskip("numba")
     m, (q, qd, qdd) = _engine_cases()
     ref = lw.kinematics(m, q, qd, qdd, engine="numpy")
     got = lw.kinematics(m, q, qd, qdd, engine="generic")
@@ -159,7 +158,6 @@ def test_generic_kernel_equals_the_numpy_recursion():
 
 
 def test_generated_kernel_equals_the_numpy_recursion():
-    pytest.importorskip("numba")
     m, (q, qd, qdd) = _engine_cases()
     ref = lw.kinematics(m, q, qd, qdd, engine="numpy")
     got = lw.compile_kinematics(m)(q, qd, qdd)
@@ -182,26 +180,11 @@ def test_codegen_numpy_function_equals_the_recursion():
 
 # ------------------------------------------------------------------------------- Pinocchio
 def test_pinocchio_helical_joint_agrees_body_by_body():
-    pin = pytest.importorskip("pinocchio")
-    from linkwork.interop import pinocchio_q_order, to_pinocchio
+    from linkwork.interop import to_pinocchio
     m, _ = _models(SPECS[3])
-    pm, fids = to_pinocchio(m)
+    pm, _ = to_pinocchio(m)
     assert sum(j.shortname().startswith("JointModelHelical") for j in pm.joints) == m.joint_type.count("H")
-    perm = pinocchio_q_order(m)
-    q, qd, qdd = lw.testing.random_state(m, (3,), seed=9)
-    kin = lw.kinematics(m, q, qd, qdd, engine="numpy")
-    data = pm.createData()
-    for s in range(3):
-        pin.forwardKinematics(pm, data, q[s, perm], qd[s, perm], qdd[s, perm])
-        pin.updateFramePlacements(pm, data)
-        for i in range(1, m.n_bodies):
-            M = data.oMf[fids[i]]
-            vel = pin.getFrameVelocity(pm, data, fids[i], pin.LOCAL)
-            acc = pin.getFrameClassicalAcceleration(pm, data, fids[i], pin.LOCAL)
-            for got, want in ((kin.R_WB[s, i], M.rotation), (kin.p_WB[s, i], M.translation),
-                              (kin.v_WB_B[s, i], vel.linear), (kin.w_WB_B[s, i], vel.angular),
-                              (kin.a_WB_B[s, i], acc.linear), (kin.alpha_WB_B[s, i], acc.angular)):
-                assert np.abs(got - want).max() < 1e-11, (s, m.names[i])
+    assert_bodies_match_pinocchio(m)
 
 
 # ------------------------------------------------------------------------------- locking, loops, bad input

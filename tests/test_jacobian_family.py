@@ -237,7 +237,7 @@ def _substituted(expr, values):
 def test_symbolic_jacobian_dot_and_hessian_against_sympy_diff():
     """A planar arm with symbolic lengths: world J̇ equals Σ_k ∂J/∂q_k q̇_k exactly (simplified to 0); body
     J̇ and ∂J/∂q equal sympy.diff of J at random numbers."""
-    sp = pytest.importorskip("sympy")
+    import sympy as sp
     ls = sp.symbols("l1:4", positive=True)
     m = lw.mechanisms.planar_3r(*ls)
     q = np.array(sp.symbols("q1:4"), dtype=object)
@@ -261,7 +261,7 @@ def test_symbolic_jacobian_dot_and_hessian_against_sympy_diff():
 def test_symbolic_joint_values_substituted_equal_numeric(name):
     """Symbolic q, q̇ through the same code: substituted, the numeric results (a tree with P joints and post
     placements; the UR5, slow)."""
-    sp = pytest.importorskip("sympy")
+    import sympy as sp
     m = random_tree(4, prismatic_fraction=0.3, post_fraction=0.5, seed=2) if name == "tree" else lw.mechanisms.ur5()
     q = np.array(sp.symbols(f"q1:{m.nq + 1}"), dtype=object)
     qd = np.array(sp.symbols(f"u1:{m.nq + 1}"), dtype=object)
@@ -355,7 +355,7 @@ def test_bad_input_is_refused_with_clear_messages():
 
 
 def test_measures_refuse_symbolic_and_complex_input():
-    sp = pytest.importorskip("sympy")
+    import sympy as sp
     m = lw.mechanisms.planar_3r(1.0, 1.0, 1.0)
     with pytest.raises(InputError, match="needs real numbers"):
         manipulability(m, np.array(sp.symbols("q1:4"), dtype=object))

@@ -17,7 +17,7 @@ from linkwork.cli import main
 from linkwork.errors import InputError, ModelError
 from linkwork.so3 import rpy_to_R
 
-from helpers import erd_robots_dir
+from helpers import assert_bodies_match_pinocchio, erd_robots_dir
 
 TOL = 1e-12
 FIELDS = ("R_WB", "p_WB", "w_WB_B", "v_WB_B", "alpha_WB_B", "a_WB_B")
@@ -148,7 +148,6 @@ def _engine_case():
 
 
 def test_the_generic_kernel_equals_the_twin():
-    pytest.importorskip("numba")
     c, i, (q, qd, qdd), (E, o) = _engine_case()
     _assert_same_motion(lw.kinematics(c, q, qd, qdd, engine="generic"),
                         lw.kinematics(i, q @ E.T + o, qd @ E.T, qdd @ E.T, engine="numpy"), "generic")
@@ -159,7 +158,6 @@ def test_the_generic_kernel_equals_the_twin():
 
 
 def test_the_generated_kernel_equals_the_twin():
-    pytest.importorskip("numba")
     c, i, (q, qd, qdd), (E, o) = _engine_case()
     _assert_same_motion(lw.compile_kinematics(c)(q, qd, qdd),
                         lw.kinematics(i, q @ E.T + o, qd @ E.T, qdd @ E.T, engine="numpy"), "generated")
@@ -197,8 +195,7 @@ def test_the_coupled_jacobian_is_the_twins_times_E_and_the_derivative(spec):
 
 # ------------------------------------------------------------------------------ (4) Pinocchio
 def test_pinocchio_mimic_joints_agree_body_by_body():
-    pin = pytest.importorskip("pinocchio")
-    from linkwork.interop import pinocchio_q_order, to_pinocchio
+    from linkwork.interop import to_pinocchio
     c, _ = _twins(SPECS[2])
     helical = [c.names[b] for b in c.coupled if c.joint_type[b] == "H"]
     assert helical                                            # Pinocchio's mimic joint takes no helical joint
@@ -208,27 +205,13 @@ def test_pinocchio_mimic_joints_agree_body_by_body():
     spec = _spec(12, 3, coupled_helical=False)
     c, _ = _twins(spec)
     assert "H" in c.joint_type and len(c.coupled) >= 2
-    pm, fids = to_pinocchio(c)
+    pm, _ = to_pinocchio(c)
     assert pm.nq == c.nq and sum(j.shortname() == "JointModelMimic" for j in pm.joints) == len(c.coupled)
-    perm = pinocchio_q_order(c)
-    q, qd, qdd = lw.testing.random_state(c, (3,), seed=9)
-    kin = lw.kinematics(c, q, qd, qdd, engine="numpy")
-    data = pm.createData()
-    for s in range(3):
-        pin.forwardKinematics(pm, data, q[s, perm], qd[s, perm], qdd[s, perm])
-        pin.updateFramePlacements(pm, data)
-        for b in range(1, c.n_bodies):
-            M = data.oMf[fids[b]]
-            vel = pin.getFrameVelocity(pm, data, fids[b], pin.LOCAL)
-            acc = pin.getFrameClassicalAcceleration(pm, data, fids[b], pin.LOCAL)
-            for got, want in ((kin.R_WB[s, b], M.rotation), (kin.p_WB[s, b], M.translation),
-                              (kin.v_WB_B[s, b], vel.linear), (kin.w_WB_B[s, b], vel.angular),
-                              (kin.a_WB_B[s, b], acc.linear), (kin.alpha_WB_B[s, b], acc.angular)):
-                assert np.abs(got - want).max() < 1e-11, (s, c.names[b])
+    assert_bodies_match_pinocchio(c)
 
 
 def test_pinocchios_own_urdf_mimic_reading_of_the_panda_agrees():
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin
     text = PANDA.read_text().replace('<mimic joint="panda_finger_joint1"/>',
                                      '<mimic joint="panda_finger_joint1" multiplier="-0.5" offset="0.01"/>')
     c = lw.load_urdf(text, mimic="coupled")
