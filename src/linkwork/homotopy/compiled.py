@@ -21,10 +21,14 @@ H_t is analytic by the chain rule: dP/dt = (Pg − Pu[g]) ds/dt, du/dP (−sin, 
 
 :func:`track_compiled` runs the predictor–corrector of :func:`~linkwork.homotopy.tracker.track` (the
 NumPy reference, kept as the oracle of the tests) with exactly its rules, one path per ``numba.prange``
-iteration: RK4 on dX/dt = −H_X⁻¹ H_t (k1 the last correction's velocity, kept after a rejection); at
-most ``corrector_iters`` Newton corrections, stopping when converged (‖ΔX‖ ≤ tol ‖X‖), accepted when
-they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is ≤ max_correction ‖X‖; the next step h · clip(0.9 (ρ/e)^(1/5), ¼, 2) from the first correction
-e = ‖ΔX₁‖/‖X‖ (≤ max_step; at least halved on a rejection); the same statuses.
+iteration (blocks of 8 paths share a workspace): RK4 on dX/dt = −H_X⁻¹ H_t (k1 the last correction's
+velocity, kept after a rejection); at most ``corrector_iters`` Newton corrections, stopping when converged
+— the first when ‖ΔX₁‖ ≤ tol ‖X‖, a later one when the error it leaves, estimated from the contraction
+θ = ‖ΔX_k‖/‖ΔX_{k−1}‖ as θ ‖ΔX_k‖/(1 − θ), is ≤ tol ‖X‖ (one Newton step fewer than waiting for a step
+below tol) — accepted when they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is
+≤ max_correction ‖X‖; the next step h · clip(0.9 (ρ/e)^(1/5), ¼, 2) from the first correction
+e = ‖ΔX₁‖/‖X‖ (≤ max_step; at least halved on a rejection); the same statuses.  Large batches evaluate
+by generated straight-line code (:mod:`~.straight_line`); arrays go borrowed (:mod:`~.borrow`).
 Linear systems by Gaussian elimination with partial pivoting (an exactly zero pivot gives NaN, so the
 step is rejected, where NumPy's reference would take a least-squares step).  complex128 throughout.
 Compiled on first use, with Numba's on-disk cache like the project's other kernels (the first compile
@@ -49,9 +53,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engines.driver import require_numba
+from .elimination import gauss_solve
 from ..errors import InputError
 
-__all__ = ["AtomHomotopy", "total_degree_homotopy", "track_compiled", "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
+__all__ = ["AtomHomotopy", "total_degree_homotopy", "track_compiled", "kernel_parts", "TRACKING", "REACHED", "INFINITY",
+           "ENDGAME", "FAILED"]
 
 TRACKING, REACHED, INFINITY, ENDGAME, FAILED = 0, 1, 2, 3, 4
 
@@ -93,15 +99,27 @@ class AtomHomotopy:
                                                           np.asarray(self.Pg, complex), np.asarray(self.w, complex),
                                                           complex(self.gamma), np.asarray(self.patch, complex)))
 
-    def evaluate(self, X, t, group):
+    def evaluate(self, X, t, group, generated: bool | None = None):
         """(H (N, n+1), H_X (N, n+1, n+1), H_t (N, n+1)) at projective points X (N, n + 1), times t (N,),
-        groups (N,) — the compiled evaluation the tracker uses."""
+        groups (N,) — the compiled evaluation the tracker uses (``generated`` as in :func:`track_compiled`)."""
         X = np.ascontiguousarray(X, complex)
         N, n1 = X.shape
         H, HX, Ht = np.zeros((N, n1), complex), np.zeros((N, n1, n1), complex), np.zeros((N, n1), complex)
         _kernels()[1](X, np.ascontiguousarray(np.broadcast_to(t, (N,)), float),
-                      np.ascontiguousarray(group, np.int64), self.arrays, H, HX, Ht)
+                      np.ascontiguousarray(group, np.int64), self.kernel_data(N, generated), H, HX, Ht)
         return H, HX, Ht
+
+    def kernel_data(self, n_paths: int, generated: bool | None = None) -> tuple:
+        """The kernels' argument: ``arrays`` plus the structural evaluation — the structure's generated
+        straight-line function (:mod:`linkwork.homotopy.straight_line`) when ``generated`` is True, or None and
+        :func:`~linkwork.homotopy.straight_line.worth_generating` says so for ``n_paths``; else the tables."""
+        from . import straight_line
+        noop = _kernels()[2]
+        if generated is None:
+            generated = straight_line.worth_generating(self.arrays, n_paths)
+        if generated:
+            return self.arrays + (straight_line.structural_function(self.arrays), np.ones(1, np.int64))
+        return self.arrays + (noop, np.zeros(1, np.int64))
 
 
 def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
@@ -196,11 +214,14 @@ def total_degree_homotopy(F, gamma: complex, patch) -> AtomHomotopy:
 def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_iters: int = 3,
                    max_correction: float = 0.1, first_step: float = 0.05, max_step: float = 0.5,
                    min_step: float = 1e-14, endgame_t: float = 1e-3, infinity_tol: float = 1e-6,
-                   max_steps: int = 20000, step_error: float = 1e-3, t_start=1.0, t_end: float = 0.0):
+                   max_steps: int = 20000, step_error: float = 1e-3, t_start=1.0, t_end: float = 0.0,
+                   generated: bool | None = None):
     """Track the paths of ``hom`` from projective start points X (N, n + 1) at t = ``t_start`` (scalar or
     (N,)) to t = ``t_end``, path i in group ``group[i]``: (X, t, status, steps, rejected) as
     :func:`~linkwork.homotopy.tracker.track` returns them (the same rules and defaults), computed by the
-    compiled kernel in parallel over paths."""
+    compiled kernel in parallel over paths.  ``generated``: the structure's straight-line evaluation
+    (True), the table-driven one (False) or, None, the straight-line one for batches large enough
+    (:func:`~linkwork.homotopy.straight_line.worth_generating`) — the same sums either way."""
     X = np.array(X, dtype=complex, order="C")
     N = len(X)
     group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
@@ -215,70 +236,48 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
     t = np.array(np.broadcast_to(np.asarray(t_start, float), (N,)))
     status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
     if N:
-        _kernels()[0](X, group, hom.arrays, fopt, iopt, t, status, steps, rejected)
+        _kernels()[0](X, group, hom.kernel_data(N, generated), fopt, iopt, t, status, steps, rejected)
     return X, t, status, steps, rejected
 
 
 # ----------------------------------------------------------------------------- kernel bodies (Python)
-def _solve_py(A, b, x, c, y, two):
-    """x = A⁻¹ b (and y = A⁻¹ c when ``two``) by Gaussian elimination with partial pivoting (A, b, c
-    overwritten); NaN if a pivot is 0."""
-    n = A.shape[0]
-    for k in range(n):
-        p, big = k, abs(A[k, k].real) + abs(A[k, k].imag)
-        for i in range(k + 1, n):
-            v = abs(A[i, k].real) + abs(A[i, k].imag)
-            if v > big:
-                p, big = i, v
-        if big == 0.0:
-            for i in range(n):
-                x[i] = np.nan
-                y[i] = np.nan
-            return
-        if p != k:
-            for j in range(k, n):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-            b[k], b[p] = b[p], b[k]
-            c[k], c[p] = c[p], c[k]
-        inv = 1.0 / A[k, k]
-        for i in range(k + 1, n):
-            f = A[i, k] * inv
-            if f != 0:
-                for j in range(k + 1, n):
-                    A[i, j] -= f * A[k, j]
-                b[i] -= f * b[k]
-                if two:
-                    c[i] -= f * c[k]
-    for i in range(n - 1, -1, -1):
-        s, r = b[i], c[i]
-        for j in range(i + 1, n):
-            s -= A[i, j] * x[j]
-            if two:
-                r -= A[i, j] * y[j]
-        x[i] = s / A[i, i]
-        if two:
-            y[i] = r / A[i, i]
-
-
 def _coefficients_py(t, g, hd, want_t, ws):
     """C(t) and dC/dt of group g on the structural entries, into ws[0], ws[1] (dC/dt only on the varying
     entries) — kept when the last call was at the same (t, g) (RK4's two midpoint stages, the corrections
     at the step's end: C(t) 3 times a step instead of 7; ws[11] holds that last (t, g, with dC/dt, the
-    group of the constant part ws[12] and of K / w, ws[13]))."""
-    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex) = hd
-    c, ct, A, dA, apw, um, dum, memo = ws[0], ws[1], ws[2], ws[3], ws[4], ws[9], ws[10], ws[11]
-    cbase, kvw = ws[12], ws[13]
-    k = kidx[g]
-    if memo[3] != g:                                    # a new group: its constant part, K / w
-        for e in range(len(ei)):
-            cbase[e] = C0[k, e] * winv[g, ei[e]]
-        for q in range(kptr[k], kptr[k + 1]):
-            kvw[q] = kv[q] * winv[g, ei[ke[q]]]
+    group of the constant part ws[12] and of K / w, ws[13])).  The tables are unpacked only past the
+    memo (each array named is a reference count taken and dropped: 0.4 µs a call)."""
+    memo = ws[11]
+    if memo[3] != g:
+        _new_group(g, hd, ws)
         memo[3], memo[0] = g, np.nan
     if memo[0] == t and memo[1] == g and (memo[2] > 0.5 or not want_t):
         return
     memo[0], memo[1], memo[2] = t, g, 1.0 if want_t else 0.0
+    _coefficients_at(t, g, hd, want_t, ws)
+
+
+def _new_group_py(g, hd, ws):
+    """A new group's constant part (ws[12], copied into C: only the varying entries are written later) and
+    K / w (ws[13]); ċ zeroed (the straight-line H_t sums over every set's varying entries)."""
+    ei, kptr, ke, kv, kidx, winv, C0 = hd[2], hd[4], hd[6], hd[7], hd[13], hd[14], hd[20]
+    c, ct, cbase, kvw = ws[0], ws[1], ws[12], ws[13]
+    k = kidx[g]
+    for e in range(len(ei)):
+        cbase[e] = C0[k, e] * winv[g, ei[e]]
+        c[e] = cbase[e]
+        ct[e] = 0.0
+    for q in range(kptr[k], kptr[k + 1]):
+        kvw[q] = kv[q] * winv[g, ei[ke[q]]]
+
+
+def _coefficients_at_py(t, g, hd, want_t, ws):
+    """C(t) (and dC/dt if ``want_t``) of group g, its constant part and K / w already made."""
+    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex, sfn, sflag) = hd
+    c, ct, A, dA, apw, um, dum = ws[0], ws[1], ws[2], ws[3], ws[4], ws[9], ws[10]
+    cbase, kvw = ws[12], ws[13]
+    k = kidx[g]
     den = 1.0 + (gam[0] - 1.0) * t
     s = gam[0] * t / den
     ds = gam[0] / (den * den)
@@ -311,9 +310,8 @@ def _coefficients_py(t, g, hd, want_t, ws):
                         r *= apw[uat[q2], uex[q2]]
                 dmon += r
             dum[u] = dmon
-    for e in range(len(ei)):
-        c[e] = cbase[e]
-    for q in range(vptr[k], vptr[k + 1]):
+    for q in range(vptr[k], vptr[k + 1]):              # the other entries hold the constant part already
+        c[ve[q]] = cbase[ve[q]]
         ct[ve[q]] = 0.0
     for q in range(kptr[k], kptr[k + 1]):
         c[ke[q]] += kvw[q] * um[ku[q]]
@@ -322,11 +320,20 @@ def _coefficients_py(t, g, hd, want_t, ws):
 
 
 def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
-    """(H, H_X, H_t) of the homotopy at one projective point X, time t, group g (into H, HX, Ht); the
-    monomials x^E[t] sparse (only their variables: mptr, mvar, mexp)."""
-    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex) = hd
+    """(H, H_X, H_t) of the homotopy at one projective point X, time t, group g (into H, HX, Ht): the
+    coefficients, then the structure's generated straight-line code (hd[38], when hd[39][0]) or the tables."""
     _coefficients(t, g, hd, want_t, ws)
+    if hd[39][0]:
+        hd[38](X, ws[0], ws[1], hd[16], H, HX, Ht)
+    else:
+        _tables(X, g, hd, want_t, ws, H, HX, Ht)
+
+
+def _tables_py(X, g, hd, want_t, ws, H, HX, Ht):
+    """The structural part of _evaluate from the tables; the monomials x^E[t] sparse (only their
+    variables: mptr, mvar, mexp)."""
+    (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex, sfn, sflag) = hd
     c, ct, pw, p0, mx, gx = ws[0], ws[1], ws[5], ws[6], ws[7], ws[8]
     T, n = E.shape
     for j in range(n):
@@ -386,7 +393,7 @@ def _evaluate_py(X, t, g, hd, want_t, ws, H, HX, Ht):
 def _workspace_py(hd, n1):
     """The per-path scratch arrays of _coefficients / _evaluate."""
     (E, ep, ei, et, kptr, ku, ke, kv, Eu, a_of, ang, Pu, Pg, kidx, winv, gam, patch, mptr, mvar, mexp, C0, vptr, ve,
-     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex) = hd
+     ez, zp, zt, zptr, hptr, hc, hs, jptr, jr, jj, jc, js, uptr, uat, uex, sfn, sflag) = hd
     ne, Tu, na = len(ei), Eu.shape[0], Eu.shape[1]
     me = max(1, np.max(E)) if E.size else 1
     mu = max(1, np.max(Eu)) if Eu.size else 1
@@ -443,9 +450,10 @@ def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, v, iters, tol, max_correction):
         if k == 0:
             ok = ok and nd <= max_correction * sc
             first = nd / sc
+            done = nd <= tol * sc
         else:
             ok = ok and nd <= 0.5 * prev
-        done = nd <= tol * sc
+            done = nd * nd <= (prev - nd) * tol * sc        # the next step θ ‖ΔX‖/(1 − θ), θ = ‖ΔX‖/prev
         prev = nd
         if done:
             break
@@ -460,16 +468,22 @@ def _factor_py(e, rho):
     return min(max(f, 0.25), 2.0)
 
 
-def _track_path_py(X, g, t, hd, fopt, iopt):
-    """One path from t to t_end (X in place): (t, status, steps, rejected) — the rules of ``tracker.track``."""
+def _buffers_py(n1):
+    """A path's arrays: H, H_X, H_t, the RK4 stages K (5, n1), Xt, Xp, ΔX."""
+    z = np.zeros
+    return (z(n1, np.complex128), z((n1, n1), np.complex128), z(n1, np.complex128), z((5, n1), np.complex128),
+            z(n1, np.complex128), z(n1, np.complex128), z(n1, np.complex128))
+
+
+def _track_path_py(X, g, t, hd, ws, bufs, fopt, iopt):
+    """One path from t to t_end (X in place): (t, status, steps, rejected) — the rules of ``tracker.track``;
+    the tables hd, workspace ws and buffers bufs borrowed (:mod:`~linkwork.homotopy.borrow`: the caller owns them)."""
     tol, max_correction, first_step, max_step = fopt[0], fopt[1], fopt[2], fopt[3]
     min_step, endgame_t, infinity_tol, rho, t_end = fopt[4], fopt[5], fopt[6], fopt[7], fopt[8]
     iters, max_steps = iopt[0], iopt[1]
     n1 = len(X)
-    ws = _workspace(hd, n1)
-    H, HX, Ht = np.zeros(n1, np.complex128), np.zeros((n1, n1), np.complex128), np.zeros(n1, np.complex128)
-    K, Xt, Xp, dX = (np.zeros((5, n1), np.complex128), np.zeros(n1, np.complex128), np.zeros(n1, np.complex128),
-                     np.zeros(n1, np.complex128))
+    hd, ws, (X,) = _borrow(hd), _borrow(ws), _borrow((X,))
+    H, HX, Ht, K, Xt, Xp, dX = _borrow(bufs)
     h = first_step
     status, steps, rejected = TRACKING, 0, 0
     have_k1 = False                                     # K[0] = k1 at (X, t): kept after a rejection too
@@ -509,30 +523,49 @@ def _track_path_py(X, g, t, hd, fopt, iopt):
 
 
 def _track_kernel_py(X, group, hd, fopt, iopt, t, status, steps, rejected):
-    """Every path (rows of X, in place), in parallel."""
-    for p in _prange(len(X)):
-        t[p], status[p], steps[p], rejected[p] = _track_path(X[p], group[p], t[p], hd, fopt, iopt)
+    """Every path (rows of X, in place), in parallel over blocks of 8 paths (one workspace each)."""
+    for b in _prange((len(X) + 7) // 8):
+        ws, bufs = _workspace(hd, X.shape[1]), _buffers(X.shape[1])
+        for p in range(8 * b, min(8 * b + 8, len(X))):
+            t[p], status[p], steps[p], rejected[p] = _track_path(X[p], group[p], t[p], hd, ws, bufs, fopt, iopt)
+
+
+def _eval_block_py(X, t, group, hd, ws, H, HX, Ht, lo, hi):
+    """(H, H_X, H_t) at rows lo … hi − 1 of X (hd, ws borrowed: the caller owns them)."""
+    hd, ws = _borrow(hd), _borrow(ws)
+    for p in range(lo, hi):
+        _evaluate(X[p], t[p], group[p], hd, True, ws, H[p], HX[p], Ht[p])
 
 
 def _eval_kernel_py(X, t, group, hd, H, HX, Ht):
     """(H, H_X, H_t) at every row of X, in parallel over blocks of 64 rows (one workspace each)."""
-    nb = (len(X) + 63) // 64
-    for b in _prange(nb):
+    for b in _prange((len(X) + 63) // 64):
         ws = _workspace(hd, X.shape[1])
-        for p in range(64 * b, min(64 * b + 64, len(X))):
-            _evaluate(X[p], t[p], group[p], hd, True, ws, H[p], HX[p], Ht[p])
+        _eval_block(X, t, group, hd, ws, H, HX, Ht, 64 * b, min(64 * b + 64, len(X)))
+
+
+def _noop_py(X, c, ct, patch, H, HX, Ht):
+    """The structural-function argument of a table-driven evaluation (never called)."""
 
 
 _prange = range
 _solve = _coefficients = _evaluate = _workspace = _velocity = _predict = _correct = _factor = _track_path = None
+_new_group = _coefficients_at = _tables = _buffers = _eval_block = _borrow = None
 _KERNELS: tuple | None = None
 _LOCK = threading.Lock()
 
 
+def kernel_parts() -> dict:
+    """The compiled inline pieces other kernels build on (evaluate, solve, workspace, buffers, borrow)."""
+    _kernels()
+    return dict(evaluate=_evaluate, solve=_solve, workspace=_workspace, buffers=_buffers, borrow=_borrow)
+
+
 def _kernels():
-    """(track kernel, evaluation kernel), compiled on first use (or loaded from Numba's on-disk cache)."""
+    """(track kernel, evaluation kernel, the no-op structural function), compiled on first use (or loaded
+    from Numba's on-disk cache)."""
     global _KERNELS, _prange, _solve, _coefficients, _evaluate, _workspace, _velocity, _predict, _correct
-    global _factor, _track_path
+    global _factor, _track_path, _new_group, _coefficients_at, _tables, _buffers, _eval_block, _borrow
     if _KERNELS is None:
         with _LOCK:
             if _KERNELS is None:
@@ -540,10 +573,16 @@ def _kernels():
                 opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
                 inline = numba.njit(inline="always", **opts)
                 _prange = numba.prange
-                _solve, _coefficients, _evaluate = inline(_solve_py), inline(_coefficients_py), inline(_evaluate_py)
+                _solve, _coefficients, _evaluate = inline(gauss_solve), inline(_coefficients_py), inline(_evaluate_py)
                 _workspace, _velocity, _predict = inline(_workspace_py), inline(_velocity_py), inline(_predict_py)
                 _correct, _factor = inline(_correct_py), inline(_factor_py)
+                _new_group, _coefficients_at = inline(_new_group_py), inline(_coefficients_at_py)
+                _tables, _buffers = inline(_tables_py), inline(_buffers_py)
+                from .borrow import borrow as _borrow
                 _track_path = numba.njit(**opts)(_track_path_py)
+                _eval_block = numba.njit(**opts)(_eval_block_py)
+                from .straight_line import signature
+                noop = numba.cfunc(signature(), cache=True)(_noop_py)
                 _KERNELS = (numba.njit(parallel=True, **opts)(_track_kernel_py),
-                            numba.njit(parallel=True, **opts)(_eval_kernel_py))
+                            numba.njit(parallel=True, **opts)(_eval_kernel_py), noop)
     return _KERNELS

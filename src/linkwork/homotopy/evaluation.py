@@ -20,7 +20,7 @@ import numpy as np
 from .compiled import total_degree_homotopy
 from .tracker import projective_eval
 
-__all__ = ["system_eval"]
+__all__ = ["system_eval", "system_newton", "system_homotopy"]
 
 _SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -37,11 +37,36 @@ def system_eval(F, x, group=None, jacobian: bool = True, projective: bool = Fals
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
     if m != n:
         return projective_eval(F, x, g) if projective else F.evaluate(x, g, jacobian)
-    hom = _SYSTEMS.get(F)
-    if hom is None:
-        hom = _SYSTEMS[F] = total_degree_homotopy(F, 1.0, np.ones(n + 1))
+    hom = system_homotopy(F)
     X = x if projective else np.concatenate([np.ones((len(x), 1), complex), x], 1)
     H, HX, _ = hom.evaluate(X, np.zeros(len(X)), g)
     if projective:
         return H[:, :m], HX[:, :m]
     return H[:, :m], (HX[:, :m, 1:] if jacobian else None)
+
+
+def system_homotopy(F):
+    """The total-degree homotopy of a square ``F`` whose t = 0 is F (kept per system object, weakly)."""
+    hom = _SYSTEMS.get(F)
+    if hom is None:
+        hom = _SYSTEMS[F] = total_degree_homotopy(F, 1.0, np.ones(F.n_vars + 1))
+    return hom
+
+
+def system_newton(F, x, group=None, iters: int = 8):
+    """x (N, n) after at most ``iters`` Newton steps on a square ``F``, each point stopping once its step is at
+    the rounding level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖)) — by the compiled kernel
+    (:func:`~linkwork.homotopy.newton.newton_compiled`, affine, on :func:`system_homotopy`); None when F is not
+    square (the caller then takes NumPy's loop).
+
+    >>> F = PolySystem(np.array([[2, 0], [0, 1], [0, 0]]), np.array([[1.0, 0, -4.0], [0, 1.0, -1.0]]))
+    >>> np.round(system_newton(F, np.array([[1.5, 0.0]])).real, 12).tolist()
+    [[2.0, 1.0]]
+    """
+    from .newton import newton_compiled
+    x = np.asarray(x, dtype=complex)
+    if F.n_vars != F.n_eqs:
+        return None
+    g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
+    X = np.concatenate([np.ones((len(x), 1), complex), x], 1)
+    return newton_compiled(system_homotopy(F), X, g, affine=True, iters=iters)[0][:, 1:]

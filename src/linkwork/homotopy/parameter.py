@@ -57,6 +57,7 @@ from ..engines.generated_source import cache_dir
 from ..errors import ConvergenceError, InputError
 from .compiled import AtomHomotopy, track_compiled
 from .endgame import endgame_runner
+from .newton import newton_compiled
 from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_batch
 from .system import PolySystem
 from .tracker import projective_starts, projective_terms, random_patch, track
@@ -213,7 +214,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     gamma = segment_gamma(seed) if gamma is None else complex(gamma)
     X0 = np.tile(projective_starts(start.solutions, patch), (B, 1))
     if family.atoms is None:                                        # the NumPy reference loop
-        ev = _evaluator(family, d, patch, Pu, pg, w, gamma, squared)
+        ev, newton = _evaluator(family, d, patch, Pu, pg, w, gamma, squared), None
 
         def run(X, g, **kw):
             return track(ev, X, g, **kw)
@@ -222,6 +223,9 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
         hom = AtomHomotopy(family.exponents, d, Eu, ang, squared(K)[None], np.zeros(B, np.int64), Pu, pg, w[..., 0],
                            gamma, patch)
         ev = hom.evaluate
+
+        def newton(X, g):
+            return newton_compiled(hom, X, g)
 
         def run(X, g, **kw):
             return track_compiled(hom, X, g, **kw)
@@ -235,7 +239,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)
-    x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group))
+    x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group), newton)
     return summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
 
 

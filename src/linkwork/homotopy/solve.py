@@ -32,13 +32,15 @@ from ..errors import InputError
 from .certify import alpha_test, group_degrees
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
-from .evaluation import system_eval
+from .evaluation import system_eval, system_newton
+from .newton import newton_compiled
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
                       start_solutions, track_paths)
 
 __all__ = ["HomotopyResult", "solve_polynomials", "square_up", "square_up_coefficients", "normalise_rows",
-           "summarise_paths", "summarise_batch", "end_points", "projective_singular", "with_retries", "RETRIES"]
+           "summarise_paths", "summarise_batch", "end_points", "projective_singular", "ratio_below", "with_retries",
+           "RETRIES"]
 
 #: how often a coefficient set whose paths did not all end cleanly is solved again (with_retries)
 RETRIES = 4
@@ -111,6 +113,9 @@ def square_up_coefficients(C, degrees, n: int, seed: int = 0) -> np.ndarray:
 def _newton(F: PolySystem, x, group, iters: int = 8):
     """At most ``iters`` Newton steps on F from x (N, n); a point stops once its step is at the rounding
     level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖): one more step would not change it)."""
+    fast = system_newton(F, x, group, iters)                # the compiled kernel (square systems)
+    if fast is not None:
+        return fast
     x = np.array(x, dtype=complex)
     g = None if group is None else np.asarray(group)
     act = np.arange(len(x))
@@ -141,7 +146,7 @@ def _cluster(x, tol):
     return labels
 
 
-def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=None, endgame=None):
+def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=None, endgame=None, newton=None):
     """(x (N, n), kind (N,)) per path: kind 0 — a finite end point x (after Newton), 1 — at infinity,
     2 — not ended (x NaN).  The paths that reached t = 0 (or stopped in the endgame) get Newton on
     [F^h; a·X − 1] at t = 0; then X₀ ≈ 0 (relative to ‖X‖, below ``infinity_tol``) is a point at infinity,
@@ -153,7 +158,9 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     σ_min/σ_max < ``singular_tol`` — gets ``endgame(indices)`` → (x, converged) if given
     (:func:`~linkwork.homotopy.endgame.endgame_runner`: the power-series endgame), whose estimate replaces
     Newton's where successive estimates agreed within ENDGAME_ACCEPT or better than Newton's last step
-    (at a singular end Newton converges linearly: its last step is about its error)."""
+    (at a singular end Newton converges linearly: its last step is about its error).  ``newton(X, group)`` →
+    (X, step, stopped), if given, runs the Newton at t = 0 on the same homotopy in one call
+    (:func:`~linkwork.homotopy.newton.newton_compiled`); else NumPy's loop does."""
     N, n = len(X), Fsq.n_vars
     g = np.zeros(N, np.int64) if group is None else np.asarray(group, np.int64)
     kind, x = np.full(N, 2), np.full((N, n), np.nan + 0j)
@@ -164,7 +171,10 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
         def evaluate(X, t, g):
             return homotopy_eval(Fsq, Fsq.degrees.astype(float), 1.0, patch, X, t, g)
     act, step = np.arange(len(Xe)), np.zeros(len(Xe))
-    for _ in range(8):                                  # Newton at t = 0, each point until its step is rounding
+    if newton is not None and len(Xe):                  # Newton at t = 0, each point until its step is rounding
+        Xe, step, stopped = newton(Xe, g[ci])
+        act = np.flatnonzero(~stopped)
+    for _ in range(0 if newton is not None else 8):
         if not len(act):
             break
         H, HX, _ = evaluate(Xe[act], np.zeros(len(act)), g[ci[act]])
@@ -225,8 +235,35 @@ def projective_singular(F: PolySystem, x, tol: float, group=None) -> np.ndarray:
     X = np.concatenate([np.ones((len(x), 1)), x], 1)
     X /= np.linalg.norm(X, axis=1, keepdims=True)
     _, J = system_eval(F, X, group, projective=True)
-    sv = np.linalg.svd(np.concatenate([J, X.conj()[:, None, :]], 1), compute_uv=False)
-    return sv[:, -1] <= tol * np.maximum(sv[:, 0], 1e-300)
+    M = np.concatenate([J, X.conj()[:, None, :]], 1)
+    return ratio_below(M, tol)
+
+
+def ratio_below(M, tol: float) -> np.ndarray:
+    """(k,) whether σ_min/σ_max < ``tol`` for each matrix of M (k, n, n) — the SVD only where the cheap bound
+    σ_min/σ_max ≥ 1/(‖M‖_F ‖M⁻¹‖_F) (an inverse costs a third of an SVD) does not already say no (a margin
+    of 1e-6 over the bound's rounding).
+
+    >>> ratio_below(np.array([np.eye(2), np.diag([1.0, 1e-9])]), 1e-6).tolist()
+    [False, True]
+    """
+    M = np.asarray(M)
+    out = np.ones(len(M), bool)
+    if not len(M):
+        return out
+    with np.errstate(all="ignore"):
+        try:
+            inv = np.linalg.inv(M)
+            low = 1.0 / (np.linalg.norm(M, axis=(1, 2)) * np.linalg.norm(inv, axis=(1, 2)))
+        except np.linalg.LinAlgError:
+            low = np.zeros(len(M))
+    clear = np.isfinite(low) & (low >= tol * (1 + 1e-6))
+    out[clear] = False
+    rest = np.flatnonzero(~clear)
+    if len(rest):
+        sv = np.linalg.svd(M[rest], compute_uv=False)
+        out[rest] = sv[:, -1] <= tol * np.maximum(sv[:, 0], 1e-300)
+    return out
 
 
 def _separated(x, beta) -> bool:
@@ -358,7 +395,8 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
         return out[0], out[2]
 
     endgame = endgame_runner(track, hom.evaluate, projective_starts(np.tile(starts, (B, 1)), tr.patch), group)
-    x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, group, hom.evaluate, endgame)
+    x, kind = end_points(Fsq, tr.X, tr.status, tr.patch, opts, group, hom.evaluate, endgame,
+                         lambda X, g: newton_compiled(hom, X, g))
     out = summarise_batch(Fsq, Fn, (x, kind), opts, D, B)
 
     def again(bad, k):

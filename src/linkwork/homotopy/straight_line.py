@@ -1,0 +1,171 @@
+"""One homotopy's evaluation as generated straight-line code: the structural part of the compiled tracker.
+
+:mod:`linkwork.homotopy.compiled` evaluates H, H_X and H_t of any homotopy from index tables (which
+coefficient entry times which monomial value makes which output), so one kernel serves every system.  For
+many paths of one system the tables' indirection is most of an evaluation's time; this module writes the
+same sums for *one* system's structure as straight-line code,
+
+    v_z = X₀^p x^E[t],   ∂v_z/∂X₀ = p X₀^(p−1) x^E[t],   ∂v_z/∂x_j = X₀^p E[t, j] x^(E[t] − e_j),
+    H_i = Σ_e c_e v_z(e),   (H_X)_ij = Σ_e c_e ∂v_z(e)/∂X_j,   (H_t)_i = Σ_e ċ_e v_z(e),
+
+the last row the patch a · X − 1 — from the kernel's own tables (:func:`structural_source`), so it is the
+generic evaluation with the indices resolved, not a second formula.  The text names no user symbol; it is
+compiled as a Numba ``cfunc`` of :data:`SIGNATURE` (a first-class function the generic kernel calls) and
+cached like the generated kinematics kernels (:func:`~linkwork.engines.generated_source.load_source`: the
+file is regenerated and compared on every use, Numba's cache files are authenticated).  The coefficients
+c(t) and ċ(t) stay in the generic kernel.
+
+:func:`structural_function` returns it for a homotopy when :func:`worth_generating` says the batch is large
+enough to repay the compilation (≈ 5–15 s once per structure; then loaded from the cache in well under a
+second) and the program is not too long to compile.
+
+>>> import numpy as np
+>>> from linkwork.homotopy.system import PolySystem
+>>> from linkwork.homotopy.compiled import total_degree_homotopy
+>>> hom = total_degree_homotopy(PolySystem(np.array([[2], [0]]), np.array([[1.0, -4.0]])), 1.0, np.ones(2))
+>>> src = structural_source(hom.arrays)
+>>> "def structural(X, c, ct, patch, H, HX, Ht):" in src, program_size(hom.arrays) > 0
+(True, True)
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+
+__all__ = ["structural_source", "structural_function", "program_size", "worth_generating", "signature",
+           "SIGNATURE_TEXT", "RANKS",
+           "GENERATE_MIN_PATHS", "GENERATE_MAX_PRODUCTS"]
+
+#: the arguments' ranks (X, c, ct, patch, H, HX, Ht: contiguous complex128 arrays)
+RANKS = (1, 1, 1, 1, 1, 2, 1)
+#: the generated function's Numba signature as written in its text (:func:`signature` builds the same type)
+SIGNATURE_TEXT = "types.void(" + ", ".join("types.complex128[:, ::1]" if r == 2 else "types.complex128[::1]"
+                                           for r in RANKS) + ")"
+
+
+def signature():
+    """The Numba signature of the structural functions (the kernels' first-class function type)."""
+    from numba import types
+    return types.void(*(types.complex128[:, ::1] if r == 2 else types.complex128[::1] for r in RANKS))
+
+#: a batch with fewer paths keeps the table-driven evaluation (the compilation would not pay for itself)
+GENERATE_MIN_PATHS = 2000
+#: a structure with more products than this keeps the table-driven evaluation (LLVM's time grows faster)
+GENERATE_MAX_PRODUCTS = 6000
+#: bump when the generated text changes meaning (the text is compared anyway; this names the generator)
+GENERATOR = 1
+
+
+def program_size(hd) -> int:
+    """The number of coefficient × value products of the structure (H, H_X and H_t together)."""
+    return int(len(hd[28]) + len(hd[33]) + len(np.unique(hd[22])))
+
+
+def worth_generating(hd, n_paths: int) -> bool:
+    """Whether a batch of ``n_paths`` paths on structure ``hd`` gets the generated evaluation."""
+    return n_paths >= GENERATE_MIN_PATHS and program_size(hd) <= GENERATE_MAX_PRODUCTS
+
+
+def _power(name: str, e: int) -> str | None:
+    return None if e == 0 else (name if e == 1 else f"{name}_{e}")
+
+
+def _product(factors, scale: int = 1) -> str:
+    fs = [f for f in factors if f is not None]
+    if scale != 1:
+        fs.insert(0, f"{float(scale)!r}")
+    return " * ".join(fs) if fs else "(1.0 + 0.0j)"
+
+
+def _sum(terms) -> str:
+    terms = list(terms)
+    return " + ".join(terms) if terms else "0.0j"
+
+
+def _value_lines(hd) -> tuple[list, dict]:
+    """Lines computing the value vector of the tables (v of ``compiled._row_programs``) and its names."""
+    E, ep, mptr, mvar, mexp, zp, zt, zptr = hd[0], hd[1], hd[17], hd[18], hd[19], hd[24], hd[25], hd[26]
+    T, n = E.shape
+    Z = len(zp)
+    lines = []
+    for j in range(n):
+        lines.append(f"    x{j} = X[{j + 1}]")
+        for e in range(2, int(E[:, j].max(initial=0)) + 1):
+            lines.append(f"    x{j}_{e} = {_power(f'x{j}', e - 1)} * x{j}")
+    lines.append("    z = X[0]")
+    for e in range(2, int(ep.max(initial=0)) + 1):
+        lines.append(f"    z_{e} = {_power('z', e - 1)} * z")
+    names = {}
+    for k in range(Z):
+        tt, p = int(zt[k]), int(zp[k])
+        vs = [(int(mvar[q]), int(mexp[q])) for q in range(mptr[tt], mptr[tt + 1])]
+        names[k] = f"v{k}"
+        lines.append(f"    v{k} = {_product([_power('z', p)] + [_power(f'x{v}', e) for v, e in vs])}")
+        if p > 0:
+            names[Z + k] = f"v{Z + k}"
+            lines.append(f"    v{Z + k} = {_product([_power('z', p - 1)] + [_power(f'x{v}', e) for v, e in vs], p)}")
+        for r, (v, e) in enumerate(vs):
+            idx = 2 * Z + int(zptr[k]) + r
+            names[idx] = f"v{idx}"
+            rest = [_power(f"x{v2}", e2) for r2, (v2, e2) in enumerate(vs) if r2 != r]
+            lines.append(f"    v{idx} = {_product([_power('z', p), _power(f'x{v}', e - 1)] + rest, e)}")
+    return lines, names
+
+
+def structural_source(hd) -> str:
+    """The module text of one structure's ``structural(X, c, ct, patch, H, HX, Ht)`` (a Numba cfunc):
+    H, every entry of H_X (structural zeros written as zeros: the tracker's solve overwrites H_X) and H_t
+    from the coefficient entries c, their t-derivatives ct (zero where they do not vary) and the patch."""
+    ei, ve, ez, hptr, hc, hs, jptr, jr, jj, jc, js = (hd[i] for i in (2, 22, 23, 27, 28, 29, 30, 31, 32, 33, 34))
+    n = hd[0].shape[1]
+    lines, v = _value_lines(hd)
+    for i in range(n):
+        lines.append(f"    H[{i}] = {_sum(f'c[{hc[q]}] * {v[int(hs[q])]}' for q in range(hptr[i], hptr[i + 1]))}")
+    lines.append(f"    H[{n}] = {_sum(f'patch[{j}] * X[{j}]' for j in range(n + 1))} - 1.0")
+    filled = {}
+    for k in range(len(jr)):
+        filled[(int(jr[k]), int(jj[k]))] = _sum(f"c[{jc[q]}] * {v[int(js[q])]}" for q in range(jptr[k], jptr[k + 1]))
+    for i in range(n):
+        for j in range(n + 1):
+            lines.append(f"    HX[{i}, {j}] = {filled.get((i, j), '0.0j')}")
+    for j in range(n + 1):
+        lines.append(f"    HX[{n}, {j}] = patch[{j}]")
+    varying = sorted(set(int(e) for e in ve))
+    for i in range(n):
+        lines.append(f"    Ht[{i}] = {_sum(f'ct[{e}] * {v[int(ez[e])]}' for e in varying if ei[e] == i)}")
+    lines.append(f"    Ht[{n}] = 0.0j")
+    head = [f'"""linkwork generated homotopy evaluation (generator {GENERATOR}); do not edit."""', "import numba",
+            "from numba import types", "", "",
+            f"@numba.cfunc({SIGNATURE_TEXT}, cache=True, nopython=True, boundscheck=False, error_model='numpy')",
+            "def structural(X, c, ct, patch, H, HX, Ht):"]
+    return "\n".join(head + lines) + "\n"
+
+
+_FUNCTIONS: dict = {}
+
+
+def structural_function(hd):
+    """The compiled ``structural`` cfunc of structure ``hd`` (made once per process and structure; the
+    module through :func:`~linkwork.engines.generated_source.load_source`)."""
+    from ..engines.generated_source import load_source
+
+    key = _structure_key(hd)
+    fn = _FUNCTIONS.get(key)
+    if fn is None:
+        fn = _FUNCTIONS[key] = load_source(structural_source(hd)).structural
+    return fn
+
+
+def _structure_key(hd) -> str:
+    """SHA-256 of the tables the text is made from (the same key, the same text)."""
+    h = hashlib.sha256(f"straight-line-{GENERATOR}".encode())
+    for i in _STRUCTURE:
+        a = np.ascontiguousarray(hd[i])
+        h.update(f"{i}{a.dtype.str}{a.shape}".encode() + a.tobytes())
+    return h.hexdigest()
+
+
+#: the entries of the kernel's tables that the text depends on (exponents, entries, value and row programs)
+_STRUCTURE = (0, 1, 2, 17, 18, 19, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34)

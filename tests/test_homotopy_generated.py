@@ -1,0 +1,168 @@
+"""The generated straight-line evaluation (homotopy.straight_line), the borrowed views (homotopy.borrow) and
+the compiled Newton (homotopy.newton): H, H_X and H_t of the generated code against the table-driven kernel
+and against central differences; tracks with either evaluation the same; Newton's end points against a
+NumPy Newton written here; the contraction stop of the corrector against the NumPy reference tracker."""
+
+from functools import lru_cache
+
+import numba
+import numpy as np
+import pytest
+
+import linkwork as lw
+from linkwork.homotopy import PolySystem, straight_line
+from linkwork.homotopy.borrow import borrow
+from linkwork.homotopy.compiled import REACHED, AtomHomotopy, total_degree_homotopy, track_compiled
+from linkwork.homotopy.evaluation import system_newton
+from linkwork.homotopy.newton import newton_compiled
+from linkwork.homotopy.solve import square_up_coefficients
+from linkwork.homotopy.tracker import projective_starts, random_patch
+from linkwork.loops.polynomial import parameter_family, polynomial_system, start_set
+from linkwork.mechanisms.parallel import planar_3rpr, stewart_geometry, stewart_gough_ss
+
+BASE = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]]
+PLATFORM = [[0.0, 0.0], [0.4, 0.0], [0.2, 0.3]]
+
+
+def stewart_lengths(k, rng):
+    """Leg lengths (k, 6) of k random poses of the stewart_geometry(3) platform near its home pose."""
+    base, plat = stewart_geometry(3)
+    p = np.array([0.0, 0.0, 1.0]) + 0.1 * rng.standard_normal((k, 3))
+    R = lw.so3.rpy_to_R(0.2 * rng.standard_normal((k, 3)))
+    return np.linalg.norm(p[:, None] + np.einsum("kij,lj->kli", R, plat) - base[None], axis=-1)
+
+
+@lru_cache(maxsize=None)
+def family(name):
+    """(parameter family, start set, real parameter sets (3, k)) of a mechanism's closure."""
+    m = {"3-RPR": lambda: planar_3rpr(BASE, PLATFORM), "SG-SS": lambda: stewart_gough_ss(*stewart_geometry(3))}[name]()
+    ps = polynomial_system(m.compile())
+    rng = np.random.default_rng(4)
+    st = start_set(ps)
+    if name == "SG-SS":
+        return parameter_family(ps), st, stewart_lengths(3, rng)
+    return parameter_family(ps), st, np.abs(st.p_generic.real)[None] * (1 + 0.05 * rng.standard_normal((3, 3)))
+
+
+def parameter_homotopy(name, seed=0):
+    """The AtomHomotopy track_parameters builds for the family's three parameter sets."""
+    fam, st, P = family(name)
+    Eu, K, ang = fam.atoms
+    n = fam.exponents.shape[1]
+    Cg = fam.coefficients(st.p_generic[None])
+    d_full = PolySystem(fam.exponents, Cg).degrees
+    Ksq = square_up_coefficients(K, d_full, n, seed)
+    d = PolySystem(fam.exponents, square_up_coefficients(Cg, d_full, n, seed)).degrees
+    w = np.abs(square_up_coefficients(fam.coefficients(P + 0j), d_full, n, seed)).max(-1) + 0.5
+    return AtomHomotopy(fam.exponents, d, Eu, ang, Ksq[None], np.zeros(len(P), np.int64), P + 0j, st.p_generic,
+                        w, np.exp(0.4j), random_patch(n + 1, seed)), st
+
+
+def points(hom, N, rng):
+    n1 = hom.exponents.shape[1] + 1
+    return (rng.standard_normal((N, n1)) + 1j * rng.standard_normal((N, n1))), rng.random(N), rng.integers(0, len(hom.Pu), N)
+
+
+@pytest.mark.parametrize("name", ["3-RPR", "SG-SS"])
+def test_generated_evaluation_equals_the_tables_and_differences(name):
+    hom, _ = parameter_homotopy(name)
+    rng = np.random.default_rng(1)
+    X, t, g = points(hom, 50, rng)
+    H0, HX0, Ht0 = hom.evaluate(X, t, g, generated=False)
+    H1, HX1, Ht1 = hom.evaluate(X, t, g, generated=True)
+    for a, b in ((H0, H1), (HX0, HX1), (Ht0, Ht1)):
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(a).max()
+    h = 1e-6                                              # central differences of the generated H
+    for j in range(X.shape[1]):
+        e = np.zeros(X.shape[1])
+        e[j] = h
+        Hp, Hm = hom.evaluate(X + e, t, g, generated=True)[0], hom.evaluate(X - e, t, g, generated=True)[0]
+        assert np.abs((Hp - Hm) / (2 * h) - HX1[:, :, j]).max() <= 1e-6 * np.abs(HX1).max()
+    Hp, Hm = hom.evaluate(X, t + h, g, generated=True)[0], hom.evaluate(X, t - h, g, generated=True)[0]
+    assert np.abs((Hp - Hm) / (2 * h) - Ht1).max() <= 1e-6 * np.abs(Ht1).max()
+
+
+def test_generated_total_degree_evaluation_with_several_groups():
+    rng = np.random.default_rng(2)
+    E = np.array([[3, 0], [1, 1], [0, 2], [1, 0], [0, 1], [0, 0]])
+    F = PolySystem(E, rng.standard_normal((4, 2, 6)) + 1j * rng.standard_normal((4, 2, 6)))
+    hom = total_degree_homotopy(F, np.exp(1.1j), random_patch(3, 0))
+    X, t, g = points(hom, 40, rng)
+    a, b = hom.evaluate(X, t, g, generated=False), hom.evaluate(X, t, g, generated=True)
+    for u, v in zip(a, b):
+        assert np.abs(u - v).max() <= 1e-13 * np.abs(u).max()
+
+
+def test_tracks_with_the_generated_evaluation_equal_the_tables():
+    hom, st = parameter_homotopy("SG-SS")
+    B = len(hom.Pu)
+    X0 = np.tile(projective_starts(st.solutions, hom.patch), (B, 1))
+    g = np.repeat(np.arange(B), len(st.solutions))
+    a = track_compiled(hom, X0, g, first_step=0.5, max_step=1.0, generated=False)
+    b = track_compiled(hom, X0, g, first_step=0.5, max_step=1.0, generated=True)
+    assert a[2].tolist() == b[2].tolist() and np.all(a[2] == REACHED)
+    assert np.abs(a[0] - b[0]).max() <= 1e-9 * np.abs(a[0]).max()
+    assert np.all(np.abs(a[3] - b[3]) <= 1)
+
+
+def test_generated_text_is_ours_and_keyed_by_structure():
+    hom, _ = parameter_homotopy("3-RPR")
+    other, _ = parameter_homotopy("SG-SS")
+    src = straight_line.structural_source(hom.arrays)
+    assert src.startswith('"""linkwork generated homotopy evaluation') and "import os" not in src
+    assert straight_line.structural_function(hom.arrays) is straight_line.structural_function(hom.arrays)
+    assert straight_line.structural_function(hom.arrays) is not straight_line.structural_function(other.arrays)
+    n = straight_line.program_size(other.arrays)
+    assert straight_line.worth_generating(other.arrays, straight_line.GENERATE_MIN_PATHS)
+    assert not straight_line.worth_generating(other.arrays, straight_line.GENERATE_MIN_PATHS - 1)
+    assert n < straight_line.GENERATE_MAX_PRODUCTS
+
+
+def numpy_newton(F, x, iters=8):
+    """Affine Newton on F with NumPy's solve, stopping as system_newton does."""
+    x = np.array(x, complex)
+    for _ in range(iters):
+        f, J = F.evaluate(x)
+        dx = np.linalg.solve(J, f[..., None])[..., 0]
+        x = x - dx
+        if np.all(np.linalg.norm(dx, axis=1) <= 1e-14 * (1 + np.linalg.norm(x, axis=1))):
+            break
+    return x
+
+
+def test_compiled_newton_affine_and_projective_against_numpy():
+    rng = np.random.default_rng(5)
+    E = np.array([[2, 0], [0, 2], [1, 1], [1, 0], [0, 1], [0, 0]])
+    F = PolySystem(E, rng.standard_normal((2, 6)) + 0j)
+    from linkwork.homotopy import solve_polynomials
+    r = solve_polynomials(F)
+    x0 = r.solutions + 1e-3 * (rng.standard_normal(r.solutions.shape) + 1j * rng.standard_normal(r.solutions.shape))
+    ref = numpy_newton(F, x0)
+    got = system_newton(F, x0)
+    assert np.abs(got - ref).max() <= 1e-12 * (1 + np.abs(ref).max())
+    assert np.abs(F.evaluate(got)[0]).max() <= 1e-12
+    hom = total_degree_homotopy(F, 1.0, random_patch(3, 0))      # projective, on the patch, at t = 0
+    X = projective_starts(x0, hom.patch)
+    Xn, step, stopped = newton_compiled(hom, X, np.zeros(len(X), np.int64))
+    assert stopped.all() and np.all(step <= 1e-14)
+    H = hom.evaluate(Xn, np.zeros(len(Xn)), np.zeros(len(Xn), np.int64))[0]
+    assert np.abs(H).max() <= 1e-12
+    assert np.abs(Xn[:, 1:] / Xn[:, :1] - ref).max() <= 1e-10 * (1 + np.abs(ref).max())
+
+
+def test_compiled_newton_stops_at_a_singular_matrix_without_nan():
+    F = PolySystem(np.array([[2], [0]]), np.array([[1.0, 0.0]]))            # x², singular at 0
+    x = system_newton(F, np.array([[0.0]]))
+    assert np.all(np.isfinite(x)) and x[0, 0] == 0
+
+
+def test_borrowed_views_share_memory_with_their_owners():
+    @numba.njit
+    def fill(tup):
+        b = borrow(tup)
+        b[0][:] = 2.0
+        b[1][1, 1] = 5.0
+        return b[0].sum() + b[1].sum()
+
+    a, m = np.zeros(3), np.zeros((2, 2))
+    assert fill((a, m)) == 11.0 and a.tolist() == [2.0, 2.0, 2.0] and m[1, 1] == 5.0
