@@ -118,7 +118,8 @@ def test_a_batch_certifies_each_set_on_its_own_degrees_like_one_by_one():
         assert rb.certified.all() and rb.counts["paths"] == 2           # alone, the degree-1 set has 1 path
         order_b, order_1 = np.argsort(rb.solutions[:, 0].real), np.argsort(r1.solutions[:, 0].real)
         assert np.allclose(rb.solutions[order_b], r1.solutions[order_1], atol=1e-12)
-        assert np.allclose(np.log(rb.alpha[order_b]), np.log(r1.alpha[order_1]), atol=1e-6)
+        tiny = 1e-300                                                     # an exact root has α = 0
+        assert np.allclose(np.log(np.maximum(rb.alpha[order_b], tiny)), np.log(np.maximum(r1.alpha[order_1], tiny)), atol=1e-6)
     assert [r.counts["finite"] for r in batch] == [2, 1, 2] and batch[1].counts["at_infinity"] == 1
 
 

@@ -17,7 +17,7 @@ from linkwork.homotopy.evaluation import system_newton
 from linkwork.homotopy.newton import newton_compiled
 from linkwork.homotopy.solve import square_up_coefficients
 from linkwork.homotopy.tracker import projective_starts, random_patch
-from linkwork.loops.polynomial import parameter_family, polynomial_system, start_set
+from linkwork.loops.polynomial import cached_polynomial_system, parameter_family, start_set
 from linkwork.mechanisms.parallel import planar_3rpr, stewart_geometry, stewart_gough_ss
 
 BASE = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]]
@@ -36,7 +36,7 @@ def stewart_lengths(k, rng):
 def family(name):
     """(parameter family, start set, real parameter sets (3, k)) of a mechanism's closure."""
     m = {"3-RPR": lambda: planar_3rpr(BASE, PLATFORM), "SG-SS": lambda: stewart_gough_ss(*stewart_geometry(3))}[name]()
-    ps = polynomial_system(m.compile())
+    ps = cached_polynomial_system(m.compile())
     rng = np.random.default_rng(4)
     st = start_set(ps)
     if name == "SG-SS":
@@ -112,10 +112,14 @@ def test_generated_text_is_ours_and_keyed_by_structure():
     assert src.startswith('"""linkwork generated homotopy evaluation') and "import os" not in src
     assert straight_line.structural_function(hom.arrays) is straight_line.structural_function(hom.arrays)
     assert straight_line.structural_function(hom.arrays) is not straight_line.structural_function(other.arrays)
-    n = straight_line.program_size(other.arrays)
-    assert straight_line.worth_generating(other.arrays, straight_line.GENERATE_MIN_PATHS)
-    assert not straight_line.worth_generating(other.arrays, straight_line.GENERATE_MIN_PATHS - 1)
-    assert n < straight_line.GENERATE_MAX_PRODUCTS
+    assert straight_line.program_size(other.arrays) < straight_line.GENERATE_MAX_PRODUCTS
+    # compiled (above): used from WARM_MIN_PATHS paths on; never compiled: only from GENERATE_MIN_PATHS
+    assert straight_line.worth_generating(other.arrays, straight_line.WARM_MIN_PATHS)
+    assert not straight_line.worth_generating(other.arrays, straight_line.WARM_MIN_PATHS - 1)
+    E = np.array([[4, 0], [0, 3], [1, 1], [0, 0]])                            # a structure no test compiles
+    fresh = total_degree_homotopy(PolySystem(E, np.arange(1.0, 9.0).reshape(2, 4)), 1.0, np.ones(3))
+    assert straight_line.worth_generating(fresh.arrays, straight_line.GENERATE_MIN_PATHS)
+    assert not straight_line.worth_generating(fresh.arrays, straight_line.GENERATE_MIN_PATHS - 1)
 
 
 def numpy_newton(F, x, iters=8):

@@ -94,37 +94,68 @@ def condition_number(F: PolySystem, x, J=None, group=None) -> np.ndarray:
     >>> bool(condition_number(F, np.array([[2.0]]))[0] < 10), bool(condition_number(F, np.array([[0.0]]))[0] > 1e12)
     (True, True)
     """
-    x = np.atleast_2d(np.asarray(x, dtype=complex))
-    g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
-    J = system_eval(F, x, g)[1] if J is None else J
-    d = group_degrees(F).astype(float)[g]                                 # (k, n)
-    n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    scaling = np.sqrt(d) * n1[:, None] ** (d - 1.0) * bombieri_weyl_table(F)[g]   # (k, n)
-    if not len(x):
+    S, good = _scaled_jacobian(F, x, J, group)
+    if not len(S):
         return np.zeros(0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        S = J / scaling[:, :, None]                                   # diag(scaling)⁻¹ DF
-    sv = np.full((len(x), J.shape[1]), np.nan)
-    good = np.isfinite(S).all((1, 2))
+    sv = np.full(S.shape[:2], np.nan)
     if good.any():
         sv[good] = np.linalg.svd(S[good], compute_uv=False)       # S = (DF⁻¹ diag(scaling))⁻¹
     ok = good & (sv[:, -1] > 1e-15 * np.maximum(sv[:, 0], 1e-300))
-    with np.errstate(divide="ignore"):
-        op = 1.0 / sv[:, -1]                                          # ‖DF⁻¹ diag(scaling)‖₂
-    return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * op), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _mu(F, ok, 1.0 / sv[:, -1])                            # ‖DF⁻¹ diag(scaling)‖₂ = 1/σ_min
+
+
+def _scaled_jacobian(F: PolySystem, x, J, group):
+    """(S (k, n, n) = diag(scaling)⁻¹ DF at points x, finite (k,)) — the matrix whose inverse's norm is μ / ‖F̂‖."""
+    x = np.atleast_2d(np.asarray(x, dtype=complex))
+    g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
+    J = system_eval(F, x, g)[1] if J is None else J
+    if not len(x):
+        return np.zeros((0, F.n_vars, F.n_vars), complex), np.zeros(0, bool)
+    d = group_degrees(F).astype(float)[g]                                 # (k, n)
+    n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
+    scaling = np.sqrt(d) * n1[:, None] ** (d - 1.0) * bombieri_weyl_table(F)[g]   # (k, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        S = J / scaling[:, :, None]                                   # diag(scaling)⁻¹ DF
+    return S, np.isfinite(S).all((1, 2))
+
+
+def _mu(F: PolySystem, ok, op) -> np.ndarray:
+    """μ = max(1, √n ‖S⁻¹‖) where ``ok``, else ∞."""
+    with np.errstate(invalid="ignore"):
+        return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * np.where(ok, op, 1.0)), np.inf)
+
+
+def _mu_bound(F: PolySystem, x, J, group) -> np.ndarray:
+    """An upper bound of μ (k,): ‖S⁻¹‖_F ≥ ‖S⁻¹‖₂ (at most √n larger) from one inverse — a third of an SVD."""
+    S, good = _scaled_jacobian(F, x, J, group)
+    op = np.full(len(S), np.inf)
+    if good.any():
+        with np.errstate(all="ignore"):
+            try:
+                op[good] = np.linalg.norm(np.linalg.inv(S[good]), axis=(1, 2))
+            except np.linalg.LinAlgError:
+                pass
+    return _mu(F, good & np.isfinite(op), op)
 
 
 def alpha_test(F: PolySystem, x, group=None) -> dict:
     """Smale's α-test at points x (k, n) of the square system ``F`` (point i of coefficient set
     ``group[i]``, default 0): a dict of arrays ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu``
-    (:func:`condition_number`), ``certified`` (α < ALPHA_0) and ``radius`` (2β: the zero lies within it)."""
+    (an upper bound of :func:`condition_number`: its Frobenius form ‖S⁻¹‖_F where that already certifies,
+    else the exact value), ``certified`` (α < ALPHA_0 — the same verdict as with the exact μ) and ``radius``
+    (2β: the zero lies within it)."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
     f, J = system_eval(F, x, g)
     D = group_degrees(F).max(1).astype(float)[g]
     beta = np.linalg.norm(batched_solve(J, f), axis=1)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    mu = condition_number(F, x, J, g)
+    mu = _mu_bound(F, x, J, g)
+    with np.errstate(invalid="ignore"):
+        exact = ~(np.isfinite(beta * mu) & (beta * mu * D ** 1.5 / (2.0 * n1) < ALPHA_0))
+    if exact.any():                                                   # the bound did not certify: the SVD's μ
+        mu[exact] = condition_number(F, x[exact], J[exact], g[exact])
     gamma = mu * D ** 1.5 / (2.0 * n1)
     alpha = beta * gamma
     ok = np.isfinite(alpha) & (alpha < ALPHA_0)

@@ -59,6 +59,7 @@ def system_newton(F, x, group=None, iters: int = 8):
     (:func:`~linkwork.homotopy.newton.newton_compiled`, affine, on :func:`system_homotopy`); None when F is not
     square (the caller then takes NumPy's loop).
 
+    >>> from linkwork.homotopy.system import PolySystem
     >>> F = PolySystem(np.array([[2, 0], [0, 1], [0, 0]]), np.array([[1.0, 0, -4.0], [0, 1.0, -1.0]]))
     >>> np.round(system_newton(F, np.array([[1.5, 0.0]])).real, 12).tolist()
     [[2.0, 1.0]]

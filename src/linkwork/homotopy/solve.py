@@ -183,7 +183,7 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
         step[act] = np.linalg.norm(dX, axis=1) / np.linalg.norm(Xe[act], axis=1)
         act = act[~((step[act] <= 1e-14) | ~np.isfinite(dX).all(1))]
     by_endgame = np.zeros(len(Xe), bool)
-    sing = _singular_ends(evaluate, Xe, ci, act, status, g, opts) if endgame is not None else np.zeros(0, np.int64)
+    sing = _singular_ends(Fsq, evaluate, Xe, ci, act, status, g, opts) if endgame is not None else np.zeros(0, np.int64)
     if len(sing):
         Xs, agree = endgame(ci[sing])
         ok = (agree <= ENDGAME_ACCEPT) | (agree < step[sing])
@@ -202,16 +202,23 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     return x, kind
 
 
-def _singular_ends(evaluate, Xe, ci, act, status, g, opts) -> np.ndarray:
+def _singular_ends(Fsq, evaluate, Xe, ci, act, status, g, opts) -> np.ndarray:
     """Rows of Xe (end points of paths ci) that end singular: stopped in the endgame, or still moving
-    after Newton (``act``) with σ_min/σ_max(H_X) < singular_tol."""
+    after Newton (``act``) with σ_min/σ_max(H_X) < singular_tol — and, for a finite end point, singular
+    intrinsically too (:func:`projective_singular` of x = X[1:]/X₀): H_X on the patch is also ill-conditioned
+    at a large regular solution (‖x‖ ~ 10², a Stewart platform's isotropic postures), where the endgame would
+    re-track the path for nothing."""
     cand = np.union1d(act, np.flatnonzero(status[ci] == ENDGAME))
     cand = cand[np.isfinite(Xe[cand]).all(1)]
     if not len(cand):
         return cand
     _, HX, _ = evaluate(Xe[cand], np.zeros(len(cand)), g[ci[cand]])
-    sv = np.linalg.svd(HX, compute_uv=False)
-    return cand[(sv[:, -1] <= opts["singular_tol"] * sv[:, 0]) | (status[ci[cand]] == ENDGAME)]
+    sing = ratio_below(HX, opts["singular_tol"])
+    Xc = Xe[cand]
+    k = np.flatnonzero(sing & (np.abs(Xc[:, 0]) > opts["infinity_tol"] * np.linalg.norm(Xc, axis=1)))
+    if len(k):
+        sing[k] = projective_singular(Fsq, Xc[k, 1:] / Xc[k, :1], opts["singular_tol"], g[ci[cand[k]]])
+    return cand[sing | (status[ci[cand]] == ENDGAME)]
 
 
 def projective_singular(F: PolySystem, x, tol: float, group=None) -> np.ndarray:
@@ -340,21 +347,30 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
     sols, alpha, beta, cert = _certify(Fsq, sols, sg, real, singular)
     resid = np.abs(system_eval(Ffull, sols, sg, jacobian=False)[0]).max(1, initial=0) if len(sols) else np.zeros(0)
+    return _per_set(B, gp, kind, ge, ended, fin, sols, sg, mult, real, singular, cert, beta, alpha, resid)
+
+
+def _per_set(B, gp, kind, ge, ended, fin, sols, sg, mult, real, singular, cert, beta, alpha, resid) -> list:
+    """The B results of :func:`summarise_batch` from its per-path (gp, kind), per-end-point (ge, ended, fin)
+    and per-solution arrays, each sorted by set: counts by ``np.bincount``, each set's solutions a slice."""
+    def count(groups, weights=None):
+        return np.bincount(groups, weights, minlength=B).astype(np.int64)
+
+    paths, at_inf, e_n, f_n = count(gp), count(gp, kind == 1), count(ge, ended), count(ge, fin)
+    k_n, real_n, sing_n = count(sg), count(sg, real), count(sg, singular)
+    jumps_n, cert_real, cert_n = count(sg, (mult - 1) * ~singular), count(sg, cert & real), count(sg, cert)
+    cut = np.searchsorted(sg, np.arange(B + 1))
     out = []
     for b in range(B):
-        m, p = sg == b, gp == b
-        e_b, f_b = ended[ge == b], fin[ge == b]
-        at_inf = int(np.sum(kind[p] == 1))
-        k = int(m.sum())
-        apart = _separated(sols[m], np.where(cert[m], beta[m], np.inf)) if k else True
-        jumps = int(np.sum(mult[m][~singular[m]] - 1)) if k else 0
-        failed = int(p.sum()) - int(e_b.sum()) - at_inf
-        counts = dict(paths=int(p.sum()), finite_paths=int(f_b.sum()), at_infinity=at_inf, failed=failed,
-                      extraneous=int(e_b.sum() - f_b.sum()), finite=k, real=int(real[m].sum()),
-                      singular=int(singular[m].sum()), path_jumps=jumps, certified=int(cert[m & real].sum()),
-                      certified_all=int(cert[m].sum()), separated=bool(apart))
+        m = slice(cut[b], cut[b + 1])
+        apart = _separated(sols[m], np.where(cert[m], beta[m], np.inf)) if k_n[b] else True
+        failed = int(paths[b] - e_n[b] - at_inf[b])
+        counts = dict(paths=int(paths[b]), finite_paths=int(f_n[b]), at_infinity=int(at_inf[b]), failed=failed,
+                      extraneous=int(e_n[b] - f_n[b]), finite=int(k_n[b]), real=int(real_n[b]),
+                      singular=int(sing_n[b]), path_jumps=int(jumps_n[b]), certified=int(cert_real[b]),
+                      certified_all=int(cert_n[b]), separated=bool(apart))
         out.append(HomotopyResult(sols[m], real[m], singular[m], mult[m], resid[m], cert[m], alpha[m], counts,
-                                  failed == 0 and jumps == 0))
+                                  bool(failed == 0 and jumps_n[b] == 0)))
     return out
 
 

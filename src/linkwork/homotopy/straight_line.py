@@ -15,9 +15,11 @@ cached like the generated kinematics kernels (:func:`~linkwork.engines.generated
 file is regenerated and compared on every use, Numba's cache files are authenticated).  The coefficients
 c(t) and ċ(t) stay in the generic kernel.
 
-:func:`structural_function` returns it for a homotopy when :func:`worth_generating` says the batch is large
-enough to repay the compilation (≈ 5–15 s once per structure; then loaded from the cache in well under a
-second) and the program is not too long to compile.
+:func:`structural_function` returns it for a homotopy when :func:`worth_generating` says so: a program
+short enough to compile (≈ 16 s for the Stewart–Gough SS form, once per structure), in a batch large enough
+to start that compilation, or of a thousand paths or more once it is compiled (it is then loaded from the
+cache in well under a second).  The gain is in the tracking: the Stewart–Gough SS form's 40-path batches
+evaluate in 0.94 µs instead of ≈ 2 µs (``benchmarks/bench_homotopy_generated.py``).
 
 >>> import numpy as np
 >>> from linkwork.homotopy.system import PolySystem
@@ -35,7 +37,7 @@ import hashlib
 import numpy as np
 
 __all__ = ["structural_source", "structural_function", "program_size", "worth_generating", "signature",
-           "SIGNATURE_TEXT", "RANKS",
+           "SIGNATURE_TEXT", "RANKS", "WARM_MIN_PATHS",
            "GENERATE_MIN_PATHS", "GENERATE_MAX_PRODUCTS"]
 
 #: the arguments' ranks (X, c, ct, patch, H, HX, Ht: contiguous complex128 arrays)
@@ -50,10 +52,14 @@ def signature():
     from numba import types
     return types.void(*(types.complex128[:, ::1] if r == 2 else types.complex128[::1] for r in RANKS))
 
-#: a batch with fewer paths keeps the table-driven evaluation (the compilation would not pay for itself)
-GENERATE_MIN_PATHS = 2000
-#: a structure with more products than this keeps the table-driven evaluation (LLVM's time grows faster)
-GENERATE_MAX_PRODUCTS = 6000
+#: a batch of this many paths compiles the structure's function when it is not compiled yet (≈ 16 s for the
+#: Stewart–Gough SS form's 730 products, once: later processes load it from the cache)
+GENERATE_MIN_PATHS = 20000
+#: a batch of this many paths uses the function once it is compiled (below, loading it costs more than it saves)
+WARM_MIN_PATHS = 1000
+#: a structure with more products than this keeps the table-driven evaluation (LLVM's time grows faster:
+#: the 6-UPS Stewart form's 3,812 had not compiled after 5 minutes)
+GENERATE_MAX_PRODUCTS = 1500
 #: bump when the generated text changes meaning (the text is compared anyway; this names the generator)
 GENERATOR = 1
 
@@ -64,8 +70,23 @@ def program_size(hd) -> int:
 
 
 def worth_generating(hd, n_paths: int) -> bool:
-    """Whether a batch of ``n_paths`` paths on structure ``hd`` gets the generated evaluation."""
-    return n_paths >= GENERATE_MIN_PATHS and program_size(hd) <= GENERATE_MAX_PRODUCTS
+    """Whether a batch of ``n_paths`` paths on structure ``hd`` gets the generated evaluation: a structure of
+    at most GENERATE_MAX_PRODUCTS products, in a batch of GENERATE_MIN_PATHS paths, or of WARM_MIN_PATHS once
+    the function is compiled (in this process, or on disk: a marker written after its first compilation)."""
+    if n_paths < WARM_MIN_PATHS or program_size(hd) > GENERATE_MAX_PRODUCTS:
+        return False
+    if n_paths >= GENERATE_MIN_PATHS:
+        return True
+    key = _structure_key(hd)
+    marker = _marker(key)
+    return key in _FUNCTIONS or (marker is not None and marker.exists())
+
+
+def _marker(key: str):
+    """``cache_dir()/homotopy/straight-<key>.compiled``, or None without a cache directory."""
+    from ..engines.generated_source import cache_dir
+    base = cache_dir()
+    return None if base is None else base / "homotopy" / f"straight-{key[:40]}.compiled"
 
 
 def _power(name: str, e: int) -> str | None:
@@ -155,6 +176,13 @@ def structural_function(hd):
     fn = _FUNCTIONS.get(key)
     if fn is None:
         fn = _FUNCTIONS[key] = load_source(structural_source(hd)).structural
+        marker = _marker(key)
+        if marker is not None:
+            try:
+                marker.parent.mkdir(exist_ok=True)
+                marker.touch()
+            except OSError:
+                pass
     return fn
 
 
