@@ -170,3 +170,60 @@ def test_borrowed_views_share_memory_with_their_owners():
 
     a, m = np.zeros(3), np.zeros((2, 2))
     assert fill((a, m)) == 11.0 and a.tolist() == [2.0, 2.0, 2.0] and m[1, 1] == 5.0
+
+
+def test_alpha_tests_bound_gives_the_exact_verdict_and_bounds_mu():
+    from linkwork.homotopy.certify import ALPHA_0, alpha_test, condition_number
+    hom, st = parameter_homotopy("SG-SS")
+    fam, _, P = family("SG-SS")
+    F = PolySystem(fam.exponents, fam.coefficients(st.p_generic[None]))
+    rng = np.random.default_rng(3)
+    x = np.concatenate([st.solutions, st.solutions + 1e-4 * rng.standard_normal(st.solutions.shape),
+                        st.solutions + 3e-2 * rng.standard_normal(st.solutions.shape)])
+    a = alpha_test(F, x)
+    mu = condition_number(F, x)
+    n = F.n_vars
+    assert np.all(a["mu"] >= mu * (1 - 1e-12)) and np.all(a["mu"] <= np.sqrt(n) * mu * (1 + 1e-12))
+    f, J = F.evaluate(x)
+    beta = np.linalg.norm(np.linalg.solve(J, f[..., None])[..., 0], axis=1)
+    D = F.degrees.max()
+    exact = beta * mu * D ** 1.5 / (2 * np.sqrt(1 + np.linalg.norm(x, axis=1) ** 2)) < ALPHA_0
+    assert a["certified"].tolist() == exact.tolist() and 0 < exact.sum() < len(x)
+
+
+def test_ratio_below_equals_the_svd_ratio_test():
+    from linkwork.homotopy.solve import ratio_below
+    rng = np.random.default_rng(8)
+    M = rng.standard_normal((60, 6, 6)) + 1j * rng.standard_normal((60, 6, 6))
+    U, s, Vh = np.linalg.svd(M)
+    s[:, -1] = s[:, 0] * np.logspace(-9, -3, 60)                          # ratios on both sides of 1e-6
+    M = np.einsum("kij,kj,kjl->kil", U, s, Vh)
+    sv = np.linalg.svd(M, compute_uv=False)
+    assert ratio_below(M, 1e-6).tolist() == (sv[:, -1] <= 1e-6 * sv[:, 0]).tolist()
+
+
+def test_large_regular_postures_are_not_sent_to_the_endgame(monkeypatch):
+    # on 200 Stewart instances H_X on the patch is ill-conditioned at a few large regular postures
+    # (‖x‖ ~ 10²); the intrinsic projective test clears them, so no path is re-tracked by the endgame
+    from linkwork.homotopy import parameter as hp
+    from linkwork.homotopy import solve as hs
+    fam, st, _ = family("SG-SS")
+    asked, calls = [], []
+    real_test, real_runner = hs.projective_singular, hp.endgame_runner
+
+    def test_spy(F, x, tol, group=None):
+        asked.append(len(x))
+        return real_test(F, x, tol, group)
+
+    def runner_spy(*a, **k):
+        run = real_runner(*a, **k)
+
+        def wrapped(idx):
+            calls.append(len(idx))
+            return run(idx)
+        return wrapped
+    monkeypatch.setattr(hs, "projective_singular", test_spy)
+    monkeypatch.setattr(hp, "endgame_runner", runner_spy)
+    results = hp.track_parameters(fam, st, stewart_lengths(200, np.random.default_rng(1)))
+    assert all(r.complete and r.counts["finite"] == 40 and not r.singular.any() for r in results)
+    assert len(asked) == 2 and 1 <= asked[0] < asked[1] and sum(calls) == 0      # [flagged by H_X, the summary]
