@@ -17,10 +17,11 @@ import weakref
 
 import numpy as np
 
+from ..errors import InputError
 from .compiled import total_degree_homotopy
 from .tracker import projective_eval
 
-__all__ = ["system_eval", "system_newton", "system_homotopy"]
+__all__ = ["system_eval", "system_newton", "system_homotopy", "use_homotopy"]
 
 _SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -46,11 +47,22 @@ def system_eval(F, x, group=None, jacobian: bool = True, projective: bool = Fals
 
 
 def system_homotopy(F):
-    """The total-degree homotopy of a square ``F`` whose t = 0 is F (kept per system object, weakly)."""
+    """A homotopy whose t = 0 is the square ``F`` (kept per system object, weakly): the one
+    :func:`use_homotopy` gave, else F's total-degree homotopy."""
     hom = _SYSTEMS.get(F)
     if hom is None:
         hom = _SYSTEMS[F] = total_degree_homotopy(F, 1.0, np.ones(F.n_vars + 1))
     return hom
+
+
+def use_homotopy(F, hom) -> None:
+    """Evaluate ``F`` (its coefficient set b = group b of ``hom``) at t = 0 of ``hom`` from now on: the homotopy
+    its paths were tracked on, whose H(·, 0) is [F^h; a · X − 1] to rounding — one structure (and, for large
+    batches, one generated function) for tracking and summary."""
+    if hom.exponents.shape[1] != F.n_vars or F.n_vars != F.n_eqs or len(hom.Pu) != F.n_groups:
+        raise InputError(f"use_homotopy: a homotopy in {hom.exponents.shape[1]} unknowns with {len(hom.Pu)} groups "
+                         f"for a system of {F.n_eqs} equations in {F.n_vars} with {F.n_groups} sets")
+    _SYSTEMS[F] = hom
 
 
 def system_newton(F, x, group=None, iters: int = 8):

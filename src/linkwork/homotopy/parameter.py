@@ -57,6 +57,7 @@ from ..engines.generated_source import cache_dir
 from ..errors import ConvergenceError, InputError
 from .compiled import AtomHomotopy, track_compiled
 from .endgame import endgame_runner
+from .evaluation import use_homotopy
 from .newton import newton_compiled
 from .solve import end_points, normalise_rows, solve_polynomials, square_up_coefficients, summarise_batch
 from .system import PolySystem
@@ -239,8 +240,13 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)
+    Cn = normalise_rows(Cu)
+    Ffull = Fsq if Cn.shape == Fsq.coefficients.shape and np.array_equal(Cn, Fsq.coefficients) else \
+        PolySystem(family.exponents, Cn)
+    if family.atoms is not None:                                    # the summary evaluates on the tracking structure
+        use_homotopy(Fsq, hom)
     x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group), newton)
-    return summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
+    return summarise_batch(Fsq, Ffull, (x, kind), opts, S, B)
 
 
 def structure_key(*parts) -> str:

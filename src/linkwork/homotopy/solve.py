@@ -32,7 +32,7 @@ from ..errors import InputError
 from .certify import alpha_test, group_degrees
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
-from .evaluation import system_eval, system_newton
+from .evaluation import system_eval, system_newton, use_homotopy
 from .newton import newton_compiled
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
@@ -405,6 +405,7 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
                 infinity_tol=infinity_tol)
     group = np.repeat(np.arange(B), D)
     hom = total_degree_homotopy(Fsq, g, tr.patch)
+    use_homotopy(Fsq, hom)                                          # its t = 0 is Fsq: one structure throughout
 
     def track(X, a, b, gr, tol):
         out = track_compiled(hom, X, gr, tol=tol, infinity_tol=infinity_tol, max_steps=max_steps, t_start=a, t_end=b)
