@@ -48,6 +48,7 @@ takes 30–70 s on a loaded 2-core machine; a later process loads it in about a 
 from __future__ import annotations
 
 import threading
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,20 +107,22 @@ class AtomHomotopy:
         N, n1 = X.shape
         H, HX, Ht = np.zeros((N, n1), complex), np.zeros((N, n1, n1), complex), np.zeros((N, n1), complex)
         _kernels()[1](X, np.ascontiguousarray(np.broadcast_to(t, (N,)), float),
-                      np.ascontiguousarray(group, np.int64), self.kernel_data(N, generated), H, HX, Ht)
+                      np.ascontiguousarray(group, np.int64), *self.kernel_data(N, generated), H, HX, Ht)
         return H, HX, Ht
 
     def kernel_data(self, n_paths: int, generated: bool | None = None) -> tuple:
-        """The kernels' argument: ``arrays`` plus the structural evaluation — the structure's generated
-        straight-line function (:mod:`linkwork.homotopy.straight_line`) when ``generated`` is True, or None and
-        :func:`~linkwork.homotopy.straight_line.worth_generating` says so for ``n_paths``; else the tables."""
+        """The kernels' arguments (``arrays``, function, flag): the structural evaluation — the structure's
+        generated straight-line function (:mod:`linkwork.homotopy.straight_line`) when ``generated`` is True, or
+        None and :func:`~linkwork.homotopy.straight_line.worth_generating` says so for ``n_paths``; else the
+        tables (flag 0).  The function travels apart from the tables: Numba types a tuple holding a cfunc
+        in ≈ 0.5 ms a call, apart in ≈ 10 µs; the kernels join them."""
         from . import straight_line
         noop = _kernels()[2]
         if generated is None:
             generated = straight_line.worth_generating(self.arrays, n_paths)
         if generated:
-            return self.arrays + (straight_line.structural_function(self.arrays), np.ones(1, np.int64))
-        return self.arrays + (noop, np.zeros(1, np.int64))
+            return self.arrays, straight_line.structural_function(self.arrays), np.ones(1, np.int64)
+        return self.arrays, noop, np.zeros(1, np.int64)
 
 
 def _kernel_arrays(E, d, Eu, ang, K, kidx, Pu, Pg, w, gamma, patch) -> tuple:
@@ -236,7 +239,7 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
     t = np.array(np.broadcast_to(np.asarray(t_start, float), (N,)))
     status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
     if N:
-        _kernels()[0](X, group, hom.kernel_data(N, generated), fopt, iopt, t, status, steps, rejected)
+        _kernels()[0](X, group, *hom.kernel_data(N, generated), fopt, iopt, t, status, steps, rejected)
     return X, t, status, steps, rejected
 
 
@@ -522,8 +525,9 @@ def _track_path_py(X, g, t, hd, ws, bufs, fopt, iopt):
     return t, status, steps, rejected
 
 
-def _track_kernel_py(X, group, hd, fopt, iopt, t, status, steps, rejected):
+def _track_kernel_py(X, group, tables, sfn, sflag, fopt, iopt, t, status, steps, rejected):
     """Every path (rows of X, in place), in parallel over blocks of 8 paths (one workspace each)."""
+    hd = tables + (sfn, sflag)
     for b in _prange((len(X) + 7) // 8):
         ws, bufs = _workspace(hd, X.shape[1]), _buffers(X.shape[1])
         for p in range(8 * b, min(8 * b + 8, len(X))):
@@ -537,8 +541,9 @@ def _eval_block_py(X, t, group, hd, ws, H, HX, Ht, lo, hi):
         _evaluate(X[p], t[p], group[p], hd, True, ws, H[p], HX[p], Ht[p])
 
 
-def _eval_kernel_py(X, t, group, hd, H, HX, Ht):
+def _eval_kernel_py(X, t, group, tables, sfn, sflag, H, HX, Ht):
     """(H, H_X, H_t) at every row of X, in parallel over blocks of 64 rows (one workspace each)."""
+    hd = tables + (sfn, sflag)
     for b in _prange((len(X) + 63) // 64):
         ws = _workspace(hd, X.shape[1])
         _eval_block(X, t, group, hd, ws, H, HX, Ht, 64 * b, min(64 * b + 64, len(X)))
@@ -570,6 +575,8 @@ def _kernels():
         with _LOCK:
             if _KERNELS is None:
                 numba = require_numba("linkwork.homotopy's compiled path tracker")
+                warnings.filterwarnings("ignore", "First-class function type feature is experimental",
+                                        numba.NumbaExperimentalFeatureWarning)      # ours: the structural cfunc
                 opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
                 inline = numba.njit(inline="always", **opts)
                 _prange = numba.prange

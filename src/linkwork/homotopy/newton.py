@@ -45,7 +45,7 @@ def newton_compiled(hom, X, group, *, t: float = 0.0, affine: bool = False, iter
     group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
     step, stopped = np.full(N, np.inf), np.zeros(N, np.bool_)
     if N:
-        _kernel()(X, group, hom.kernel_data(N, generated), float(t), bool(affine), int(iters), step, stopped)
+        _kernel()(X, group, *hom.kernel_data(N, generated), float(t), bool(affine), int(iters), step, stopped)
     return X, step, stopped
 
 
@@ -81,8 +81,9 @@ def _newton_block_py(X, group, t, hd, ws, bufs, affine, iters, step, stopped, lo
                 break
 
 
-def _newton_kernel_py(X, group, hd, t, affine, iters, step, stopped):
+def _newton_kernel_py(X, group, tables, sfn, sflag, t, affine, iters, step, stopped):
     """Every row of X, in parallel over blocks of 64 rows (one workspace each)."""
+    hd = tables + (sfn, sflag)
     for b in _prange((len(X) + 63) // 64):
         ws, bufs = _workspace(hd, X.shape[1]), _buffers(X.shape[1])
         _newton_block(X, group, t, hd, ws, bufs, affine, iters, step, stopped, 64 * b, min(64 * b + 64, len(X)))
