@@ -227,3 +227,23 @@ def test_large_regular_postures_are_not_sent_to_the_endgame(monkeypatch):
     results = hp.track_parameters(fam, st, stewart_lengths(200, np.random.default_rng(1)))
     assert all(r.complete and r.counts["finite"] == 40 and not r.singular.any() for r in results)
     assert len(asked) == 2 and 1 <= asked[0] < asked[1] and sum(calls) == 0      # [flagged by H_X, the summary]
+
+
+def test_the_summary_system_on_the_tracking_homotopy_equals_its_coefficients():
+    from linkwork.errors import InputError
+    from linkwork.homotopy.evaluation import system_eval, use_homotopy
+    hom, st = parameter_homotopy("SG-SS")
+    fam, _, P = family("SG-SS")
+    n = fam.exponents.shape[1]
+    Cg = fam.coefficients(st.p_generic[None])
+    d_full = PolySystem(fam.exponents, Cg).degrees
+    C = square_up_coefficients(fam.coefficients(P + 0j), d_full, n, 0) / (1.0 / hom.arrays[14])[:, :, None]
+    F, G = PolySystem(fam.exponents, C), PolySystem(fam.exponents, C.copy())      # G keeps the total-degree path
+    use_homotopy(F, hom)
+    rng = np.random.default_rng(6)
+    x = rng.standard_normal((30, n)) + 1j * rng.standard_normal((30, n))
+    g = rng.integers(0, len(P), 30)
+    (f1, J1), (f2, J2) = system_eval(F, x, g), system_eval(G, x, g)
+    assert np.abs(f1 - f2).max() <= 1e-12 * np.abs(f2).max() and np.abs(J1 - J2).max() <= 1e-12 * np.abs(J2).max()
+    with pytest.raises(InputError, match="use_homotopy"):
+        use_homotopy(PolySystem(fam.exponents, C[:2]), hom)
