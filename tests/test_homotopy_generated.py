@@ -1,7 +1,8 @@
 """The generated straight-line evaluation (homotopy.straight_line), the borrowed views (homotopy.borrow) and
 the compiled Newton (homotopy.newton): H, H_X and H_t of the generated code against the table-driven kernel
 and against central differences; tracks with either evaluation the same; Newton's end points against a
-NumPy Newton written here; the contraction stop of the corrector against the NumPy reference tracker."""
+NumPy Newton written here; the α-test's bound, the inverse-bounded singularity test and the endgame's
+intrinsic check; the summary's system on the tracking homotopy."""
 
 from functools import lru_cache
 

@@ -23,9 +23,7 @@ H_t is analytic by the chain rule: dP/dt = (Pg − Pu[g]) ds/dt, du/dP (−sin, 
 NumPy reference, kept as the oracle of the tests) with exactly its rules, one path per ``numba.prange``
 iteration (blocks of 8 paths share a workspace): RK4 on dX/dt = −H_X⁻¹ H_t (k1 the last correction's
 velocity, kept after a rejection); at most ``corrector_iters`` Newton corrections, stopping when converged
-— the first when ‖ΔX₁‖ ≤ tol ‖X‖, a later one when the error it leaves, estimated from the contraction
-θ = ‖ΔX_k‖/‖ΔX_{k−1}‖ as θ ‖ΔX_k‖/(1 − θ), is ≤ tol ‖X‖ (one Newton step fewer than waiting for a step
-below tol) — accepted when they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is
+(‖ΔX‖ ≤ tol ‖X‖), accepted when they converge, contract (‖ΔX_{k+1}‖ ≤ ½ ‖ΔX_k‖) and the first is
 ≤ max_correction ‖X‖; the next step h · clip(0.9 (ρ/e)^(1/5), ¼, 2) from the first correction
 e = ‖ΔX₁‖/‖X‖ (≤ max_step; at least halved on a rejection); the same statuses.  Large batches evaluate
 by generated straight-line code (:mod:`~.straight_line`); arrays go borrowed (:mod:`~.borrow`).
@@ -453,10 +451,9 @@ def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, v, iters, tol, max_correction):
         if k == 0:
             ok = ok and nd <= max_correction * sc
             first = nd / sc
-            done = nd <= tol * sc
         else:
             ok = ok and nd <= 0.5 * prev
-            done = nd * nd <= (prev - nd) * tol * sc        # the next step θ ‖ΔX‖/(1 − θ), θ = ‖ΔX‖/prev
+        done = nd <= tol * sc
         prev = nd
         if done:
             break

@@ -157,10 +157,9 @@ def _rk4(ev, X, t, dt, group, k1):
 
 
 def _correct(ev, X, t, group, iters, tol, max_correction):
-    """Newton on H(·, t), each path stopping when converged (the first step ≤ tol ‖X‖, or a later one whose
-    estimated remaining error θ ‖ΔX‖/(1 − θ), θ = ‖ΔX_k‖/‖ΔX_{k−1}‖, is): (X, ok (N,), e (N,), V (N, n + 1)) —
-    ok when converged, contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error; V
-    the velocity −H_X⁻¹ H_t at the last point Newton evaluated (within one Newton step of the result: the next
+    """Newton on H(·, t), each path stopping when converged: (X, ok (N,), e (N,), V (N, n + 1)) — ok when
+    converged, contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error; V the
+    velocity −H_X⁻¹ H_t at the last point Newton evaluated (within tol ‖X‖ of the result: the next
     step's k1, one evaluation saved per step)."""
     X = np.array(X)
     N = len(X)
@@ -182,10 +181,9 @@ def _correct(ev, X, t, group, iters, tol, max_correction):
             ok[a] &= nd <= max_correction * scale
             with np.errstate(divide="ignore", invalid="ignore"):
                 first[a] = nd / scale
-            done[a] |= nd <= tol * scale
         else:
             ok[a] &= nd <= 0.5 * prev[a]
-            done[a] |= nd * nd <= (prev[a] - nd) * tol * scale      # θ ‖ΔX‖/(1 − θ) ≤ tol ‖X‖
+        done[a] |= nd <= tol * scale
         prev[a] = nd
     return X, ok & done, first, V
 
