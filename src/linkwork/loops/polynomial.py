@@ -117,9 +117,8 @@ class PolynomialSystem:
         return self.system_at(values).evaluate(np.atleast_2d(x))
 
     def to_q(self, x, values) -> np.ndarray:
-        """Tree coordinates (N, nq) of real points x (N, n): q = atan2(s, c), q = L d, a quaternion's
-        x-y-z angles (:func:`~linkwork.loops.quaternion_form.xyz_angles`, |b| ≤ π/2); actuated = values
-        ((k,), or (N, k): each point's own)."""
+        """Tree coordinates (N, nq) of real points x (N, n): q = atan2(s, c), q = L d, a quaternion's x-y-z
+        angles (:func:`~linkwork.loops.quaternion_form.xyz_angles`, |b| ≤ π/2); actuated = values ((k,) or (N, k))."""
         lm = self.loop_model
         x = np.real(np.atleast_2d(x))
         q = np.zeros((len(x), lm.tree.nq))
@@ -461,13 +460,9 @@ def homotopy_solve_batch(ps: PolynomialSystem, values, *, seed: int = 0, max_pat
     fam = parameter_family(ps)
     results = with_retries(track_parameters(fam, st, V, seed=seed),
                            lambda bad, k: track_parameters(fam, st, V[bad], seed=seed + k, **RETRY_STEPS))
-    real = [np.real(r.solutions[r.real]) for r in results]
-    counts = [len(x) for x in real]
-    if not sum(counts):
-        return results, [np.zeros((0, ps.loop_model.tree.nq)) for _ in results]
-    q = ps.to_q(np.concatenate(real), np.repeat(V, counts, axis=0))         # one call for all instances
-    return results, np.split(q, np.cumsum(counts)[:-1])
-
+    real = [np.real(r.solutions[r.real]).reshape(-1, len(ps.variables)) for r in results]
+    q = ps.to_q(np.concatenate(real), np.repeat(V, [len(x) for x in real], axis=0))   # one call for all
+    return results, np.split(q, np.cumsum([len(x) for x in real])[:-1])
 
 
 class HomotopyModes(list):
