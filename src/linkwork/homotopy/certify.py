@@ -43,7 +43,8 @@ from .evaluation import system_eval
 from .system import PolySystem
 from .tracker import batched_solve
 
-__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees"]
+__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees",
+           "inverse_norms"]
 
 #: Smale's constant: α < ALPHA_0 makes x an approximate zero
 ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0
@@ -126,16 +127,29 @@ def _mu(F: PolySystem, ok, op) -> np.ndarray:
         return np.where(ok, np.maximum(1.0, sqrt(F.n_eqs) * np.where(ok, op, 1.0)), np.inf)
 
 
-def _mu_bound(F: PolySystem, x, J, group) -> np.ndarray:
-    """An upper bound of μ (k,): ‖S⁻¹‖_F ≥ ‖S⁻¹‖₂ (at most √n larger) from one inverse — a third of an SVD."""
-    S, good = _scaled_jacobian(F, x, J, group)
-    op = np.full(len(S), np.inf)
+def inverse_norms(M) -> np.ndarray:
+    """‖M⁻¹‖_F (k,) of matrices M (k, n, n) — an upper bound of ‖M⁻¹‖₂, at most √n larger, from one batched
+    inverse (a third of an SVD); ∞ where M is not finite or the batch holds an exactly singular matrix.
+
+    >>> inverse_norms(np.array([np.diag([2.0, 4.0])])).tolist()
+    [0.5590169943749475]
+    """
+    M = np.asarray(M)
+    out = np.full(len(M), np.inf)
+    good = np.isfinite(M).all((1, 2)) if len(M) else np.zeros(0, bool)
     if good.any():
         with np.errstate(all="ignore"):
             try:
-                op[good] = np.linalg.norm(np.linalg.inv(S[good]), axis=(1, 2))
+                out[good] = np.linalg.norm(np.linalg.inv(M[good]), axis=(1, 2))
             except np.linalg.LinAlgError:
                 pass
+    return np.where(np.isfinite(out), out, np.inf)
+
+
+def _mu_bound(F: PolySystem, x, J, group) -> np.ndarray:
+    """An upper bound of μ (k,): ‖S⁻¹‖_F ≥ ‖S⁻¹‖₂ (:func:`inverse_norms`)."""
+    S, good = _scaled_jacobian(F, x, J, group)
+    op = inverse_norms(S)
     return _mu(F, good & np.isfinite(op), op)
 
 

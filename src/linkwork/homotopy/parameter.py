@@ -240,13 +240,10 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)
-    Cn = normalise_rows(Cu)
-    Ffull = Fsq if Cn.shape == Fsq.coefficients.shape and np.array_equal(Cn, Fsq.coefficients) else \
-        PolySystem(family.exponents, Cn)
     if family.atoms is not None:                                    # the summary evaluates on the tracking structure
         use_homotopy(Fsq, hom)
     x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group), newton)
-    return summarise_batch(Fsq, Ffull, (x, kind), opts, S, B)
+    return summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
 
 
 def structure_key(*parts) -> str:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError
-from .certify import alpha_test, group_degrees
+from .certify import alpha_test, group_degrees, inverse_norms
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .evaluation import system_eval, system_newton, use_homotopy
@@ -259,11 +259,7 @@ def ratio_below(M, tol: float) -> np.ndarray:
     if not len(M):
         return out
     with np.errstate(all="ignore"):
-        try:
-            inv = np.linalg.inv(M)
-            low = 1.0 / (np.linalg.norm(M, axis=(1, 2)) * np.linalg.norm(inv, axis=(1, 2)))
-        except np.linalg.LinAlgError:
-            low = np.zeros(len(M))
+        low = 1.0 / (np.linalg.norm(M, axis=(1, 2)) * inverse_norms(M))
     clear = np.isfinite(low) & (low >= tol * (1 + 1e-6))
     out[clear] = False
     rest = np.flatnonzero(~clear)
@@ -346,7 +342,8 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     singular = projective_singular(Fsq, sols, opts["singular_tol"], sg)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
     sols, alpha, beta, cert = _certify(Fsq, sols, sg, real, singular)
-    resid = np.abs(system_eval(Ffull, sols, sg, jacobian=False)[0]).max(1, initial=0) if len(sols) else np.zeros(0)
+    resid = np.abs(system_eval(Fsq if same else Ffull, sols, sg, jacobian=False)[0]).max(1, initial=0) \
+        if len(sols) else np.zeros(0)
     return _per_set(B, gp, kind, ge, ended, fin, sols, sg, mult, real, singular, cert, beta, alpha, resid)
 
 
