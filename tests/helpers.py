@@ -305,28 +305,54 @@ def same_fields(a, b):
         assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
 
 
+def assert_symbolic_recursion_gives_the_numbers(model, seed: int) -> None:
+    """lw.kinematics on SymPy joint symbols (unit rates), substituted at a random q, equals the NumPy
+    recursion's p_WB and v_WB_B there (1e-10)."""
+    import numpy as np
+    import sympy as sp
+
+    import linkwork as lw
+
+    xs = sp.symbols(f"x0:{model.nq}", real=True)
+    sym = lw.kinematics(model, np.array(xs, dtype=object), np.ones(model.nq))
+    q = lw.testing.random_state(model, (), seed=seed)[0]
+    num = lw.kinematics(model, q, np.ones(model.nq), engine="numpy")
+    sub = dict(zip(xs, q))
+    for f in ("p_WB", "v_WB_B"):
+        got = np.array([[float(sp.sympify(e).subs(sub)) for e in row] for row in getattr(sym, f)[1:]])
+        assert np.abs(got - getattr(num, f)[1:]).max() < 1e-10, f
+
+
+def pinocchio_body_pairs(kin, pm, perm, fids, q, qd, qdd):
+    """(state, body, field, ours, Pinocchio's) for every state s of (q, qd, qdd) (S, nq), every body b ≥ 1 and
+    field (R_WB, p_WB, v_WB_B, w_WB_B, a_WB_B, alpha_WB_B) of ``kin`` (our Kinematics at those states), against
+    Pinocchio's model ``pm`` (q order ``perm``, body frames ``fids``): its poses, LOCAL velocities and
+    classical accelerations."""
+    import pinocchio as pin
+
+    data = pm.createData()
+    for s in range(len(q)):
+        pin.forwardKinematics(pm, data, q[s, perm], qd[s, perm], qdd[s, perm])
+        pin.updateFramePlacements(pm, data)
+        for b in range(1, len(fids)):
+            M = data.oMf[fids[b]]
+            vel = pin.getFrameVelocity(pm, data, fids[b], pin.LOCAL)
+            acc = pin.getFrameClassicalAcceleration(pm, data, fids[b], pin.LOCAL)
+            for what, want in (("R_WB", M.rotation), ("p_WB", M.translation), ("v_WB_B", vel.linear),
+                               ("w_WB_B", vel.angular), ("a_WB_B", acc.linear), ("alpha_WB_B", acc.angular)):
+                yield s, b, what, getattr(kin, what)[s, b], want
+
+
 def assert_bodies_match_pinocchio(model, seed: int = 9, atol: float = 1e-11) -> None:
     """Every body's pose, velocity and classical acceleration (LOCAL) of ``model`` at three random states
     equal Pinocchio's on the model of ``linkwork.interop.to_pinocchio`` (an independent implementation)."""
     import numpy as np
-    import pinocchio as pin
 
     import linkwork as lw
     from linkwork.interop import pinocchio_q_order, to_pinocchio
 
     pm, fids = to_pinocchio(model)
-    perm = pinocchio_q_order(model)
     q, qd, qdd = lw.testing.random_state(model, (3,), seed=seed)
     kin = lw.kinematics(model, q, qd, qdd, engine="numpy")
-    data = pm.createData()
-    for s in range(3):
-        pin.forwardKinematics(pm, data, q[s, perm], qd[s, perm], qdd[s, perm])
-        pin.updateFramePlacements(pm, data)
-        for b in range(1, model.n_bodies):
-            M = data.oMf[fids[b]]
-            vel = pin.getFrameVelocity(pm, data, fids[b], pin.LOCAL)
-            acc = pin.getFrameClassicalAcceleration(pm, data, fids[b], pin.LOCAL)
-            for got, want in ((kin.R_WB[s, b], M.rotation), (kin.p_WB[s, b], M.translation),
-                              (kin.v_WB_B[s, b], vel.linear), (kin.w_WB_B[s, b], vel.angular),
-                              (kin.a_WB_B[s, b], acc.linear), (kin.alpha_WB_B[s, b], acc.angular)):
-                assert np.abs(got - want).max() < atol, (s, model.names[b])
+    for s, b, what, got, want in pinocchio_body_pairs(kin, pm, pinocchio_q_order(model), fids, q, qd, qdd):
+        assert np.abs(got - want).max() < atol, (s, model.names[b], what)

@@ -8,13 +8,12 @@ engine against the NumPy recursion.
 
 import numpy as np
 import pytest
-import sympy as sp
 
 import linkwork as lw
 from linkwork.errors import ModelError
 from linkwork.so3 import rpy_to_R
 
-from helpers import assert_bodies_match_pinocchio, central
+from helpers import assert_bodies_match_pinocchio, assert_symbolic_recursion_gives_the_numbers, central
 
 TOL = 1e-12
 
@@ -129,15 +128,7 @@ def test_rates_are_the_derivatives_of_poses_and_velocities():
 
 
 def test_symbolic_recursion_gives_the_numbers():
-    m, _ = _models(SPECS[1])
-    qs = sp.symbols(f"x0:{m.nq}", real=True)
-    sym = lw.kinematics(m, np.array(qs, dtype=object), np.ones(m.nq))
-    q = lw.testing.random_state(m, (), seed=5)[0]
-    num = lw.kinematics(m, q, np.ones(m.nq), engine="numpy")
-    sub = dict(zip(qs, q))
-    for f in ("p_WB", "v_WB_B"):
-        got = np.array([[float(sp.sympify(e).subs(sub)) for e in row] for row in getattr(sym, f)[1:]])
-        assert np.abs(got - getattr(num, f)[1:]).max() < 1e-10, f
+    assert_symbolic_recursion_gives_the_numbers(_models(SPECS[1])[0], seed=5)
 
 
 # ------------------------------------------------------------------------------- every engine

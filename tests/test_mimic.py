@@ -17,7 +17,7 @@ from linkwork.cli import main
 from linkwork.errors import InputError, ModelError
 from linkwork.so3 import rpy_to_R
 
-from helpers import assert_bodies_match_pinocchio, erd_robots_dir
+from helpers import assert_bodies_match_pinocchio, assert_symbolic_recursion_gives_the_numbers, erd_robots_dir
 
 TOL = 1e-12
 FIELDS = ("R_WB", "p_WB", "w_WB_B", "v_WB_B", "alpha_WB_B", "a_WB_B")
@@ -129,16 +129,7 @@ def test_a_coupled_tree_moves_like_its_independent_twin_fed_by_hand(spec):
 
 
 def test_the_symbolic_recursion_gives_the_numbers():
-    import sympy as sp
-    c, _ = _twins(SPECS[0])
-    xs = sp.symbols(f"x0:{c.nq}", real=True)
-    sym = lw.kinematics(c, np.array(xs, dtype=object), np.ones(c.nq))
-    q = lw.testing.random_state(c, (), seed=2)[0]
-    num = lw.kinematics(c, q, np.ones(c.nq), engine="numpy")
-    sub = dict(zip(xs, q))
-    for f in ("p_WB", "v_WB_B"):
-        got = np.array([[float(sp.sympify(e).subs(sub)) for e in row] for row in getattr(sym, f)[1:]])
-        assert np.abs(got - getattr(num, f)[1:]).max() < 1e-10, f
+    assert_symbolic_recursion_gives_the_numbers(_twins(SPECS[0])[0], seed=2)
 
 
 def _engine_case():

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import erd_robots_dir
+from helpers import erd_robots_dir, pinocchio_body_pairs
 
 import linkwork as lw
 from linkwork.io import load_urdf, parse_urdf
@@ -102,21 +102,11 @@ def test_poses_velocities_classical_accelerations_match_pinocchio(name):
     rng = np.random.default_rng(CASES.index(name))
     q, qd, qdd = (rng.uniform(-2.0, 2.0, (N_STATES, model.nq)) for _ in range(3))
     kin = lw.kinematics(model, q, qd, qdd)                         # one batched call
-    data = pm.createData()
     worst = 0.0
-    for s in range(N_STATES):
-        pin.forwardKinematics(pm, data, q[s, perm], qd[s, perm], qdd[s, perm])
-        pin.updateFramePlacements(pm, data)
-        for i in range(1, model.n_bodies):
-            M = data.oMf[fids[i]]
-            v = pin.getFrameVelocity(pm, data, fids[i], pin.LOCAL)
-            a = pin.getFrameClassicalAcceleration(pm, data, fids[i], pin.LOCAL)
-            for what, got, want in (("R_WB", kin.R_WB, M.rotation), ("p_WB", kin.p_WB, M.translation),
-                                    ("v_WB_B", kin.v_WB_B, v.linear), ("w_WB_B", kin.w_WB_B, v.angular),
-                                    ("a_WB_B", kin.a_WB_B, a.linear), ("alpha_WB_B", kin.alpha_WB_B, a.angular)):
-                e = _err(got[s, i], want)
-                assert e < TOL, f"{name}: {what} of link {model.names[i]!r}, state {s}: error {e:.2e}"
-                worst = max(worst, e)
+    for s, i, what, got, want in pinocchio_body_pairs(kin, pm, perm, fids, q, qd, qdd):
+        e = _err(got, want)
+        assert e < TOL, f"{name}: {what} of link {model.names[i]!r}, state {s}: error {e:.2e}"
+        worst = max(worst, e)
     print(f"{name}: max |linkwork − pinocchio| over motion = {worst:.1e}")
 
 

@@ -275,26 +275,15 @@ def _pitches(pitch, joint_type, names) -> np.ndarray:
         if helical:
             raise ModelError(f"bodies {helical} have helical ('H') joints: the model needs their pitch")
         return frozen(np.zeros(n))
-    try:
-        h = np.array(pitch, dtype=float)
-    except (TypeError, ValueError):
-        raise ModelError(f"pitch must be {n} real numbers (one per body), got {pitch!r}") from None
-    if h.shape != (n,):
-        raise ModelError(f"pitch has shape {h.shape}, expected ({n},)")
-    if not np.isfinite(h).all():
-        raise ModelError(f"pitch has non-finite entries {h.tolist()}")
+    h = _body_row("pitch", pitch, n)
     bad = [names[i] for i in range(n) if h[i] != 0 and joint_type[i] != "H"]
     if bad:
         raise ModelError(f"bodies {bad}: a pitch is for helical ('H') joints only")
     return frozen(h)
 
 
-def _coupling(what: str, values, default: float, joint_type, names) -> np.ndarray:
-    """The ``q_scale`` / ``q_offset`` row (n_bodies,) float, read-only (``default`` when None); ModelError
-    for a wrong shape, a non-finite entry, or a fixed joint's entry other than the default."""
-    n = len(names)
-    if values is None:
-        return frozen(np.full(n, default))
+def _body_row(what: str, values, n: int) -> np.ndarray:
+    """``values`` as n finite floats (one per body); ModelError naming ``what`` otherwise."""
     try:
         x = np.array(values, dtype=float)
     except (TypeError, ValueError):
@@ -303,6 +292,16 @@ def _coupling(what: str, values, default: float, joint_type, names) -> np.ndarra
         raise ModelError(f"{what} has shape {x.shape}, expected ({n},)")
     if not np.isfinite(x).all():
         raise ModelError(f"{what} has non-finite entries {x.tolist()}")
+    return x
+
+
+def _coupling(what: str, values, default: float, joint_type, names) -> np.ndarray:
+    """The ``q_scale`` / ``q_offset`` row (n_bodies,) float, read-only (``default`` when None); ModelError
+    for a wrong shape, a non-finite entry, or a fixed joint's entry other than the default."""
+    n = len(names)
+    if values is None:
+        return frozen(np.full(n, default))
+    x = _body_row(what, values, n)
     bad = [names[i] for i in range(n) if x[i] != default and joint_type[i] == "fixed"]
     if bad:
         raise ModelError(f"bodies {bad}: {what} is for moving (coupled) joints only")
