@@ -248,3 +248,15 @@ def test_the_summary_system_on_the_tracking_homotopy_equals_its_coefficients():
     assert np.abs(f1 - f2).max() <= 1e-12 * np.abs(f2).max() and np.abs(J1 - J2).max() <= 1e-12 * np.abs(J2).max()
     with pytest.raises(InputError, match="use_homotopy"):
         use_homotopy(PolySystem(fam.exponents, C[:2]), hom)
+
+
+def test_the_kernels_refuse_points_of_another_width_or_group():
+    from linkwork.errors import InputError
+    hom, _ = parameter_homotopy("3-RPR")
+    n1 = hom.exponents.shape[1] + 1
+    for call in (lambda X, g: hom.evaluate(X, np.zeros(len(X)), g), lambda X, g: newton_compiled(hom, X, g),
+                 lambda X, g: track_compiled(hom, X, g)):
+        with pytest.raises(InputError, match=f"points \\(N, {n1}\\) needed"):
+            call(np.ones((2, n1 + 1), complex), np.zeros(2, np.int64))
+        with pytest.raises(InputError, match="groups must lie in"):
+            call(np.ones((2, n1), complex), np.array([0, len(hom.Pu)]))

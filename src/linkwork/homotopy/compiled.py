@@ -101,12 +101,25 @@ class AtomHomotopy:
     def evaluate(self, X, t, group, generated: bool | None = None):
         """(H (N, n+1), H_X (N, n+1, n+1), H_t (N, n+1)) at projective points X (N, n + 1), times t (N,),
         groups (N,) — the compiled evaluation the tracker uses (``generated`` as in :func:`track_compiled`)."""
-        X = np.ascontiguousarray(X, complex)
+        X, group = self.points(X, group, "AtomHomotopy.evaluate", copy=False)
         N, n1 = X.shape
         H, HX, Ht = np.zeros((N, n1), complex), np.zeros((N, n1, n1), complex), np.zeros((N, n1), complex)
-        _kernels()[1](X, np.ascontiguousarray(np.broadcast_to(t, (N,)), float),
-                      np.ascontiguousarray(group, np.int64), *self.kernel_data(N, generated), H, HX, Ht)
+        _kernels()[1](X, np.ascontiguousarray(np.broadcast_to(t, (N,)), float), group,
+                      *self.kernel_data(N, generated), H, HX, Ht)
         return H, HX, Ht
+
+    def points(self, X, group, who: str, copy: bool = True):
+        """(X (N, n + 1) complex, C-ordered — a copy if ``copy``, for the kernels that work in place; group (N,)
+        int64) checked for the kernels: InputError for another width or a group outside [0, B) (the kernels
+        do not check bounds)."""
+        X = np.array(X, dtype=complex, order="C") if copy else np.ascontiguousarray(X, complex)
+        N, B = len(X), len(self.arrays[11])
+        group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
+        if X.ndim != 2 or X.shape[1] != self.exponents.shape[1] + 1:
+            raise InputError(f"{who}: points (N, {self.exponents.shape[1] + 1}) needed, got {X.shape}")
+        if N and (group.min() < 0 or group.max() >= B):
+            raise InputError(f"{who}: groups must lie in [0, {B}), got [{group.min()}, {group.max()}]")
+        return X, group
 
     def kernel_data(self, n_paths: int, generated: bool | None = None) -> tuple:
         """The kernels' arguments (``arrays``, function, flag): the structural evaluation — the structure's
@@ -223,14 +236,8 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
     compiled kernel in parallel over paths.  ``generated``: the structure's straight-line evaluation
     (True), the table-driven one (False) or, None, the straight-line one for batches large enough
     (:func:`~linkwork.homotopy.straight_line.worth_generating`) — the same sums either way."""
-    X = np.array(X, dtype=complex, order="C")
+    X, group = hom.points(X, group, "track_compiled")
     N = len(X)
-    group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
-    B = len(hom.arrays[11])
-    if X.ndim != 2 or X.shape[1] != hom.exponents.shape[1] + 1:
-        raise InputError(f"track_compiled: start points (N, {hom.exponents.shape[1] + 1}) needed, got {X.shape}")
-    if N and (group.min() < 0 or group.max() >= B):
-        raise InputError(f"track_compiled: groups must lie in [0, {B}), got [{group.min()}, {group.max()}]")
     fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol, step_error,
                      t_end], float)
     iopt = np.array([corrector_iters, max_steps], np.int64)

@@ -40,9 +40,8 @@ def newton_compiled(hom, X, group, *, t: float = 0.0, affine: bool = False, iter
     ``group[i]``; ``step`` (N,) the last step's relative size (projective: ‖ΔX‖/‖X‖; affine: ‖Δx‖/(1 + ‖x‖)),
     ``stopped`` (N,) whether the point stopped (a step at the rounding level, or a step that was not finite)
     before ``iters`` ran out.  Affine: X₀ is kept (pass X₀ = 1)."""
-    X = np.array(X, dtype=complex, order="C")
+    X, group = hom.points(X, group, "newton_compiled")
     N = len(X)
-    group = np.ascontiguousarray(np.broadcast_to(np.asarray(group, np.int64), (N,)))
     step, stopped = np.full(N, np.inf), np.zeros(N, np.bool_)
     if N:
         _kernel()(X, group, *hom.kernel_data(N, generated), float(t), bool(affine), int(iters), step, stopped)
