@@ -41,7 +41,7 @@ import numpy as np
 
 from .evaluation import system_eval
 from .system import PolySystem
-from .tracker import batched_solve
+from .elimination import inverse_norms_compiled
 
 __all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees",
            "inverse_norms"]
@@ -95,7 +95,7 @@ def condition_number(F: PolySystem, x, J=None, group=None) -> np.ndarray:
     >>> bool(condition_number(F, np.array([[2.0]]))[0] < 10), bool(condition_number(F, np.array([[0.0]]))[0] > 1e12)
     (True, True)
     """
-    S, good = _scaled_jacobian(F, x, J, group)
+    S, good, _ = _scaled_jacobian(F, x, J, group)
     if not len(S):
         return np.zeros(0)
     sv = np.full(S.shape[:2], np.nan)
@@ -107,18 +107,19 @@ def condition_number(F: PolySystem, x, J=None, group=None) -> np.ndarray:
 
 
 def _scaled_jacobian(F: PolySystem, x, J, group):
-    """(S (k, n, n) = diag(scaling)⁻¹ DF at points x, finite (k,)) — the matrix whose inverse's norm is μ / ‖F̂‖."""
+    """(S (k, n, n) = diag(scaling)⁻¹ DF at points x, finite (k,), scaling (k, n)) — the matrix whose
+    inverse's norm is μ / ‖F̂‖."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
     J = system_eval(F, x, g)[1] if J is None else J
     if not len(x):
-        return np.zeros((0, F.n_vars, F.n_vars), complex), np.zeros(0, bool)
+        return np.zeros((0, F.n_vars, F.n_vars), complex), np.zeros(0, bool), np.zeros((0, F.n_vars))
     d = group_degrees(F).astype(float)[g]                                 # (k, n)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
     scaling = np.sqrt(d) * n1[:, None] ** (d - 1.0) * bombieri_weyl_table(F)[g]   # (k, n)
     with np.errstate(divide="ignore", invalid="ignore"):
         S = J / scaling[:, :, None]                                   # diag(scaling)⁻¹ DF
-    return S, np.isfinite(S).all((1, 2))
+    return S, np.isfinite(S).all((1, 2)), scaling
 
 
 def _mu(F: PolySystem, ok, op) -> np.ndarray:
@@ -128,49 +129,40 @@ def _mu(F: PolySystem, ok, op) -> np.ndarray:
 
 
 def inverse_norms(M) -> np.ndarray:
-    """‖M⁻¹‖_F (k,) of matrices M (k, n, n) — an upper bound of ‖M⁻¹‖₂, at most √n larger, from one batched
-    inverse (a third of an SVD); ∞ where M is not finite or the batch holds an exactly singular matrix.
+    """‖M⁻¹‖_F (k,) of matrices M (k, n, n) — an upper bound of ‖M⁻¹‖₂, at most √n larger, from one LU per
+    matrix (:func:`~linkwork.homotopy.elimination.inverse_norms_compiled`: a third of an SVD); ∞ where M is
+    not finite or exactly singular.
 
     >>> inverse_norms(np.array([np.diag([2.0, 4.0])])).tolist()
     [0.5590169943749475]
     """
-    M = np.asarray(M)
-    out = np.full(len(M), np.inf)
-    good = np.isfinite(M).all((1, 2)) if len(M) else np.zeros(0, bool)
-    if good.any():
-        with np.errstate(all="ignore"):
-            try:
-                out[good] = np.linalg.norm(np.linalg.inv(M[good]), axis=(1, 2))
-            except np.linalg.LinAlgError:
-                pass
-    return np.where(np.isfinite(out), out, np.inf)
-
-
-def _mu_bound(F: PolySystem, x, J, group) -> np.ndarray:
-    """An upper bound of μ (k,): ‖S⁻¹‖_F ≥ ‖S⁻¹‖₂ (:func:`inverse_norms`)."""
-    S, good = _scaled_jacobian(F, x, J, group)
-    op = inverse_norms(S)
-    return _mu(F, good & np.isfinite(op), op)
+    return inverse_norms_compiled(np.asarray(M))[0]
 
 
 def alpha_test(F: PolySystem, x, group=None) -> dict:
     """Smale's α-test at points x (k, n) of the square system ``F`` (point i of coefficient set
     ``group[i]``, default 0): a dict of arrays ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu``
     (an upper bound of :func:`condition_number`: its Frobenius form ‖S⁻¹‖_F where that already certifies,
-    else the exact value), ``certified`` (α < ALPHA_0 — the same verdict as with the exact μ) and ``radius``
-    (2β: the zero lies within it)."""
+    else the exact value), ``certified`` (α < ALPHA_0 — the same verdict as with the exact μ), ``radius``
+    (2β: the zero lies within it) and ``residual`` (‖F(x)‖∞).  β and the bound of μ come from one LU of
+    S = diag(scaling)⁻¹ DF per point (S y = F / scaling is DF y = F)."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
     f, J = system_eval(F, x, g)
     D = group_degrees(F).max(1).astype(float)[g]
-    beta = np.linalg.norm(batched_solve(J, f), axis=1)
+    S, good, scaling = _scaled_jacobian(F, x, J, g)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        op, step = inverse_norms_compiled(S, f / scaling)
+    beta = np.linalg.norm(step, axis=1)
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
-    mu = _mu_bound(F, x, J, g)
+    mu = _mu(F, good & np.isfinite(op), op)                           # an upper bound: ‖S⁻¹‖_F ≥ ‖S⁻¹‖₂
     with np.errstate(invalid="ignore"):
         exact = ~(np.isfinite(beta * mu) & (beta * mu * D ** 1.5 / (2.0 * n1) < ALPHA_0))
     if exact.any():                                                   # the bound did not certify: the SVD's μ
         mu[exact] = condition_number(F, x[exact], J[exact], g[exact])
     gamma = mu * D ** 1.5 / (2.0 * n1)
-    alpha = beta * gamma
+    with np.errstate(invalid="ignore"):
+        alpha = beta * gamma
     ok = np.isfinite(alpha) & (alpha < ALPHA_0)
-    return {"alpha": alpha, "beta": beta, "gamma": gamma, "mu": mu, "certified": ok, "radius": 2.0 * beta}
+    return {"alpha": alpha, "beta": beta, "gamma": gamma, "mu": mu, "certified": ok, "radius": 2.0 * beta,
+            "residual": np.abs(f).max(1, initial=0)}

@@ -1,8 +1,15 @@
-"""Gaussian elimination with partial pivoting for the compiled tracker: x = A⁻¹ b (and y = A⁻¹ c).
+"""Gaussian elimination with partial pivoting for the compiled kernels: x = A⁻¹ b (and y = A⁻¹ c), and
+‖A⁻¹‖_F of many small matrices.
 
-Plain Python, compiled by :mod:`linkwork.homotopy.compiled` (inlined into its kernels): one elimination
-for two right-hand sides (the corrector's Newton step and the next predictor's velocity).  An exactly zero
-pivot gives NaN (the caller then rejects the step).  A, b and c are overwritten.
+:func:`gauss_solve` is plain Python, compiled by :mod:`linkwork.homotopy.compiled` (inlined into its
+kernels): one elimination for two right-hand sides (the corrector's Newton step and the next predictor's
+velocity).  An exactly zero pivot gives NaN (the caller then rejects the step).  A, b and c are overwritten.
+
+:func:`inverse_norms_compiled` is a batched kernel of its own (Numba, parallel over blocks of matrices):
+‖A⁻¹‖_F from one LU factorisation and n triangular solves per matrix, and A⁻¹ b for one right-hand side
+beside it — the summary's singularity test and the α-test's μ and β, where NumPy's batched inverse and
+solve cost ≈ 2× as much per 8 × 8 matrix (``np.linalg.inv`` of a batch also fails as a whole when one
+matrix is exactly singular; here that matrix alone gets ∞).
 
 >>> import numpy as np
 >>> A = np.array([[2.0, 1.0], [4.0, 3.0]], complex); b = np.array([1.0, 2.0], complex); c = b.copy()
@@ -13,14 +20,19 @@ pivot gives NaN (the caller then rejects the step).  A, b and c are overwritten.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
-__all__ = ["gauss_solve"]
+__all__ = ["gauss_solve", "inverse_norms_compiled"]
 
 
 def gauss_solve(A, b, x, c, y, two):
     """x = A⁻¹ b (and y = A⁻¹ c when ``two``) by Gaussian elimination with partial pivoting (A, b, c
-    overwritten); NaN if a pivot is 0."""
+    overwritten: the diagonal ends as the pivots' reciprocals); NaN if a pivot is 0.  One complex
+    reciprocal per pivot, scaled by the pivot's |re| + |im| (no overflow), and multiplications after it:
+    Numba's complex division is several times a multiplication, and the back substitution divided twice
+    per row."""
     n = A.shape[0]
     for k in range(n):
         p, big = k, abs(A[k, k].real) + abs(A[k, k].imag)
@@ -38,7 +50,11 @@ def gauss_solve(A, b, x, c, y, two):
                 A[k, j], A[p, j] = A[p, j], A[k, j]
             b[k], b[p] = b[p], b[k]
             c[k], c[p] = c[p], c[k]
-        inv = 1.0 / A[k, k]
+        r = 1.0 / big
+        ar, ai = A[k, k].real * r, A[k, k].imag * r
+        m = r / (ar * ar + ai * ai)
+        inv = complex(ar * m, -ai * m)
+        A[k, k] = inv
         for i in range(k + 1, n):
             f = A[i, k] * inv
             if f != 0:
@@ -48,11 +64,118 @@ def gauss_solve(A, b, x, c, y, two):
                 if two:
                     c[i] -= f * c[k]
     for i in range(n - 1, -1, -1):
-        s, r = b[i], c[i]
+        s, q = b[i], c[i]
         for j in range(i + 1, n):
             s -= A[i, j] * x[j]
             if two:
-                r -= A[i, j] * y[j]
-        x[i] = s / A[i, i]
+                q -= A[i, j] * y[j]
+        x[i] = s * A[i, i]
         if two:
-            y[i] = r / A[i, i]
+            y[i] = q * A[i, i]
+
+
+def inverse_norms_compiled(M, b=None):
+    """(‖M⁻¹‖_F (k,), M⁻¹ b (k, n) or None) for matrices M (k, n, n) and right-hand sides b (k, n): one LU
+    with partial pivoting per matrix (compiled, in parallel); ∞ (and NaN for the solve) where M is not
+    finite or a pivot is exactly 0.
+
+    >>> nf, x = inverse_norms_compiled(np.array([np.diag([2.0, 4.0]), np.zeros((2, 2))]), np.ones((2, 2)))
+    >>> np.round(nf, 12).tolist(), x[0].real.tolist(), bool(np.isnan(x[1]).all())
+    ([0.559016994375, inf], [0.5, 0.25], True)
+    """
+    M = np.ascontiguousarray(M, dtype=np.complex128)
+    k = len(M)
+    n = M.shape[1] if M.ndim == 3 else 0
+    out = np.full(k, np.inf)
+    want = b is not None
+    rhs = np.ascontiguousarray(b, dtype=np.complex128) if want else np.zeros((k, n), np.complex128)
+    sol = np.full((k, n), np.nan + 0j)
+    if k and n:
+        _kernel()(M, rhs, want, out, sol)
+    return out, (sol if want else None)
+
+
+def _inverse_block_py(M, rhs, want, out, sol, A, y, d, piv, lo, hi):
+    """Matrices lo … hi − 1 (A, y, d (1 / the pivots), piv: this block's scratch)."""
+    n = M.shape[1]
+    for k in range(lo, hi):
+        finite = True
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = M[k, i, j]
+                finite = finite and np.isfinite(A[i, j].real) and np.isfinite(A[i, j].imag)
+        if not finite:
+            continue
+        bad = False
+        for c in range(n):                              # LU in place, L's multipliers below the diagonal
+            p, big = c, abs(A[c, c].real) + abs(A[c, c].imag)
+            for i in range(c + 1, n):
+                v = abs(A[i, c].real) + abs(A[i, c].imag)
+                if v > big:
+                    p, big = i, v
+            if big == 0.0:
+                bad = True
+                break
+            piv[c] = p
+            if p != c:
+                for j in range(n):
+                    A[c, j], A[p, j] = A[p, j], A[c, j]
+            inv = 1.0 / A[c, c]
+            d[c] = inv
+            for i in range(c + 1, n):
+                f = A[i, c] * inv
+                A[i, c] = f
+                for j in range(c + 1, n):
+                    A[i, j] -= f * A[c, j]
+        if bad:
+            continue
+        s = 0.0
+        for col in range(n + 1 if want else n):         # the unit vectors, then b
+            for i in range(n):
+                y[i] = rhs[k, i] if col == n else (1.0 if i == col else 0.0)
+            for c in range(n):
+                if piv[c] != c:
+                    y[c], y[piv[c]] = y[piv[c]], y[c]
+            for i in range(n):
+                for j in range(i):
+                    y[i] -= A[i, j] * y[j]
+            for i in range(n - 1, -1, -1):
+                r = y[i]
+                for j in range(i + 1, n):
+                    r -= A[i, j] * y[j]
+                y[i] = r * d[i]
+            if col == n:
+                for i in range(n):
+                    sol[k, i] = y[i]
+            else:
+                for i in range(n):
+                    s += y[i].real ** 2 + y[i].imag ** 2
+        out[k] = np.sqrt(s) if np.isfinite(s) else np.inf
+
+
+def _inverse_kernel_py(M, rhs, want, out, sol):
+    """Every matrix of M, in parallel over blocks of 64 (one scratch each)."""
+    n = M.shape[1]
+    for b in _prange((len(M) + 63) // 64):
+        A, y, d = np.empty((n, n), np.complex128), np.empty(n, np.complex128), np.empty(n, np.complex128)
+        _inverse_block(M, rhs, want, out, sol, A, y, d, np.zeros(n, np.int64), 64 * b, min(64 * b + 64, len(M)))
+
+
+_prange = range
+_inverse_block = None
+_KERNEL: list = []
+_LOCK = threading.Lock()
+
+
+def _kernel():
+    """The batched kernel, compiled on first use (or loaded from Numba's on-disk cache)."""
+    global _prange, _inverse_block
+    if not _KERNEL:
+        with _LOCK:
+            if not _KERNEL:
+                import numba
+                opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+                _prange = numba.prange
+                _inverse_block = numba.njit(**opts)(_inverse_block_py)
+                _KERNEL.append(numba.njit(parallel=True, **opts)(_inverse_kernel_py))
+    return _KERNEL[0]

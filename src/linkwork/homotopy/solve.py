@@ -269,13 +269,64 @@ def ratio_below(M, tol: float) -> np.ndarray:
     return out
 
 
-def _separated(x, beta) -> bool:
-    """Whether the α-test balls (radius 2β about each x, where its zero lies) are pairwise disjoint: then
-    the certified zeros are distinct.  Uncertified points (β = ∞) are never separated."""
-    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
-    r = 2.0 * beta
-    off = ~np.eye(len(x), dtype=bool)
-    return bool(np.all(np.isfinite(beta)) and np.all(d[off] > (r[:, None] + r[None])[off]))
+def _padded(x, sets, B: int):
+    """(P (B, M, n) with NaN rows past each set's points, valid (B, M)): points x (N, n) of sets ``sets``
+    (N,, ascending) laid out per set, M the largest set."""
+    cut = np.searchsorted(sets, np.arange(B + 1))
+    M = int(np.diff(cut).max(initial=0))
+    pos = np.arange(len(x)) - cut[sets]
+    P = np.full((B, M) + x.shape[1:], np.nan, dtype=x.dtype)
+    P[sets, pos] = x
+    valid = np.zeros((B, M), bool)
+    valid[sets, pos] = True
+    return P, valid
+
+
+def _set_distances(P) -> np.ndarray:
+    """‖P[b, i] − P[b, j]‖ (B, M, M) within each set (NaN at padding), summed one coordinate at a time."""
+    d2 = np.zeros(P.shape[:2] + P.shape[1:2])
+    for j in range(P.shape[2]):
+        d2 += np.abs(P[:, :, None, j] - P[:, None, :, j]) ** 2
+    return np.sqrt(d2)
+
+
+def _chunks(B: int, M: int):
+    """Slices of sets whose distance tables (B, M, M) stay below ≈ 4 million entries."""
+    step = max(1, 4_000_000 // max(M * M, 1))
+    return [slice(a, min(a + step, B)) for a in range(0, B, step)]
+
+
+def _apart(P, valid, thr) -> np.ndarray:
+    """(B,) True where every two points of a set are certainly farther apart than ``thr[b]`` — screened on
+    one line: the projections Re(u · x) on a fixed complex unit vector u (complex, so that conjugate points
+    differ) are 1-Lipschitz, so sorted neighbours more than thr apart there are more than thr apart in ℂⁿ.
+    False only means "not shown by the screen"."""
+    u = np.array([1.0, 1j]) @ np.random.default_rng(7).standard_normal((2, P.shape[2]))
+    u /= np.linalg.norm(u)
+    proj = np.where(valid, (P @ u).real, np.inf) if P.shape[2] else np.where(valid, 0.0, np.inf)
+    proj.sort(axis=1)
+    counted = np.arange(proj.shape[1] - 1)[None, :] < valid.sum(1)[:, None] - 1
+    with np.errstate(invalid="ignore"):                 # ∞ − ∞ past each set's points: not counted
+        return ~(counted & ~(np.diff(proj, axis=1) > thr[:, None])).any(1)
+
+
+def _separated_sets(x, sets, beta, B: int) -> np.ndarray:
+    """(B,) whether, in each set, the α-test balls (radius 2β about each x, where its zero lies) are pairwise
+    disjoint: then the certified zeros are distinct.  A set with an uncertified point (β = ∞) is not
+    separated; an empty set is.  Screened by :func:`_apart`, the distances computed where it cannot tell."""
+    P, valid = _padded(x, sets, B)
+    R, _ = _padded(2.0 * beta, sets, B)
+    out = np.ones(B, bool)
+    out[sets[~np.isfinite(beta)]] = False
+    with np.errstate(invalid="ignore"):
+        rest = np.flatnonzero(out & ~_apart(P, valid, 2.0 * np.nanmax(np.where(valid, R, 0.0), axis=1, initial=0.0)))
+    for c in _chunks(len(rest), P.shape[1]):
+        b = rest[c]
+        d = _set_distances(P[b])
+        pair = valid[b][:, :, None] & valid[b][:, None, :] & ~np.eye(P.shape[1], dtype=bool)
+        with np.errstate(invalid="ignore"):
+            out[b] = ~(pair & ~(d > R[b][:, :, None] + R[b][:, None, :])).any((1, 2))
+    return out
 
 
 def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, ends=None) -> HomotopyResult:
@@ -288,38 +339,49 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
 
 
 def _merge_sets(xf, gf, B: int, merge_tol: float):
-    """(solutions (M, n), their sets (M,), multiplicities (M,)): each set's end points xf (rows of set gf)
-    merged by :func:`_cluster`."""
-    sols, sg, mult = [xf[:0]], [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
-    for b in range(B):
-        xb = xf[gf == b]
-        if not len(xb):
-            continue
-        labels = _cluster(xb, merge_tol)
-        k = int(labels.max()) + 1
-        sols.append(xb[np.unique(labels, return_index=True)[1]])         # each cluster's first point
-        sg.append(np.full(k, b, np.int64))
-        mult.append(np.bincount(labels, minlength=k))
-    return np.concatenate(sols), np.concatenate(sg), np.concatenate(mult)
+    """(solutions (M, n), their sets (M,), multiplicities (M,)): each set's end points xf (rows of set gf,
+    ascending) merged by :func:`_cluster` — batched: a set whose points are all apart (the usual case) keeps
+    them; only a set with a close pair is clustered."""
+    keep, mult = np.ones(len(xf), bool), np.ones(len(xf), np.int64)
+    if not len(xf):
+        return xf, gf, mult
+    P, valid = _padded(xf, gf, B)
+    close = np.zeros(B, bool)
+    scale = np.where(valid, merge_tol * (1.0 + np.linalg.norm(P, axis=2)), 0.0)
+    rest = np.flatnonzero(~_apart(P, valid, scale.max(1, initial=0.0)))
+    for c in _chunks(len(rest), P.shape[1]):
+        b = rest[c]
+        with np.errstate(invalid="ignore"):
+            near = _set_distances(P[b]) <= scale[b][:, :, None]
+        close[b] = near.sum((1, 2)) > valid[b].sum(1)           # a near pair besides each point itself
+    cut = np.searchsorted(gf, np.arange(B + 1))
+    for b in np.flatnonzero(close):
+        labels = _cluster(xf[cut[b]:cut[b + 1]], merge_tol)
+        first = np.unique(labels, return_index=True)[1]
+        keep[cut[b]:cut[b + 1]] = False
+        keep[cut[b] + first] = True
+        mult[cut[b] + first] = np.bincount(labels)
+    return xf[keep], gf[keep], mult[keep]
 
 
 def _certify(Fsq: PolySystem, sols, sg, real, singular):
-    """(sols polished, alpha, beta, certified) — real nonsingular solutions of real sets polished by real
-    Newton and tested at the real point, the other nonsingular ones where they are (batched over sets)."""
+    """(sols polished, alpha, beta, certified, residual) — real nonsingular solutions of real sets polished
+    by real Newton and tested at the real point, the other nonsingular ones where they are (batched over
+    sets); ``residual`` ‖F̃(x)‖∞ at the polished points from the α-test's evaluation (NaN at the singular
+    ones, which are not tested)."""
     k = len(sols)
     real_coeffs = ~np.any(Fsq.coefficients.imag != 0, axis=(1, 2))[sg]     # real Newton: a real system only
     polish = real & ~singular & real_coeffs
-    alpha, beta, cert = np.full(k, np.inf), np.full(k, np.inf), np.zeros(k, bool)
-    if polish.any():
-        sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), sg[polish], 3).real
-        a = alpha_test(Fsq, sols[polish].real, sg[polish])
-        alpha[polish], beta[polish], cert[polish] = a["alpha"], a["beta"], a["certified"]
+    alpha, beta, cert, resid = np.full(k, np.inf), np.full(k, np.inf), np.zeros(k, bool), np.full(k, np.nan)
     other = ~singular & ~polish
-    if other.any():
-        sols[other] = _newton(Fsq, sols[other], sg[other], 2)
-        a = alpha_test(Fsq, sols[other], sg[other])
-        alpha[other], beta[other], cert[other] = a["alpha"], a["beta"], a["certified"]
-    return sols, alpha, beta, cert
+    for rows, iters, to_real in ((polish, 3, True), (other, 2, False)):
+        if rows.any():
+            x0 = sols[rows].real.astype(complex) if to_real else sols[rows]
+            xs = _newton(Fsq, x0, sg[rows], iters)
+            sols[rows] = xs.real if to_real else xs
+            a = alpha_test(Fsq, sols[rows].real if to_real else sols[rows], sg[rows])
+            alpha[rows], beta[rows], cert[rows], resid[rows] = a["alpha"], a["beta"], a["certified"], a["residual"]
+    return sols, alpha, beta, cert, resid
 
 
 def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: int) -> list:
@@ -341,9 +403,11 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     sols, sg, mult = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
     singular = projective_singular(Fsq, sols, opts["singular_tol"], sg)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
-    sols, alpha, beta, cert = _certify(Fsq, sols, sg, real, singular)
-    resid = np.abs(system_eval(Fsq if same else Ffull, sols, sg, jacobian=False)[0]).max(1, initial=0) \
-        if len(sols) else np.zeros(0)
+    sols, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, singular)
+    redo = np.flatnonzero(~np.isfinite(resid)) if same else np.arange(len(sols))   # the α-test evaluated Fsq
+    if len(redo):
+        f = system_eval(Fsq if same else Ffull, sols[redo], sg[redo], jacobian=False)[0]
+        resid[redo] = np.abs(f).max(1, initial=0)
     return _per_set(B, gp, kind, ge, ended, fin, sols, sg, mult, real, singular, cert, beta, alpha, resid)
 
 
@@ -357,15 +421,15 @@ def _per_set(B, gp, kind, ge, ended, fin, sols, sg, mult, real, singular, cert, 
     k_n, real_n, sing_n = count(sg), count(sg, real), count(sg, singular)
     jumps_n, cert_real, cert_n = count(sg, (mult - 1) * ~singular), count(sg, cert & real), count(sg, cert)
     cut = np.searchsorted(sg, np.arange(B + 1))
+    apart = _separated_sets(sols, sg, np.where(cert, beta, np.inf), B)
     out = []
     for b in range(B):
         m = slice(cut[b], cut[b + 1])
-        apart = _separated(sols[m], np.where(cert[m], beta[m], np.inf)) if k_n[b] else True
         failed = int(paths[b] - e_n[b] - at_inf[b])
         counts = dict(paths=int(paths[b]), finite_paths=int(f_n[b]), at_infinity=int(at_inf[b]), failed=failed,
                       extraneous=int(e_n[b] - f_n[b]), finite=int(k_n[b]), real=int(real_n[b]),
                       singular=int(sing_n[b]), path_jumps=int(jumps_n[b]), certified=int(cert_real[b]),
-                      certified_all=int(cert_n[b]), separated=bool(apart))
+                      certified_all=int(cert_n[b]), separated=bool(apart[b]))
         out.append(HomotopyResult(sols[m], real[m], singular[m], mult[m], resid[m], cert[m], alpha[m], counts,
                                   bool(failed == 0 and jumps_n[b] == 0)))
     return out
