@@ -1,6 +1,6 @@
 """The summary's batched pieces against plain references written here: ‖A⁻¹‖_F and A⁻¹ b of the compiled
 elimination kernel (homotopy.elimination) against NumPy's inverse and solve, the tracker's Gaussian
-elimination at extreme scales, and the per-set merging and separation tests of homotopy.solve (batched over
+elimination at extreme scales and, for large sparse matrices, in its column order, and the per-set merging and separation tests of homotopy.solve (batched over
 sets, screened on one line) against set-by-set loops over all pairs."""
 
 import numpy as np
@@ -36,6 +36,33 @@ def test_gauss_solve_is_accurate_from_tiny_to_huge_entries():
         gauss_solve(A.copy(), b.copy(), x, c.copy(), y, True)
         assert np.abs(A @ x - b).max() < 1e-12 * np.abs(b).max()
         assert np.abs(A @ y - c).max() < 1e-12 * np.abs(c).max()
+
+
+def test_large_sparse_matrices_are_solved_in_column_order_to_rounding():
+    # a block-arrow pattern like the 6-UPS form's H_X (each leg's unknowns, then shared ones, a dense last row),
+    # rows and columns shuffled, solved through gauss_solve (n ≥ ORDERED_MIN) against NumPy
+    from linkwork.homotopy.elimination import ORDERED_MIN
+    rng = np.random.default_rng(9)
+    n = 29
+    assert n >= ORDERED_MIN
+    for trial in range(20):
+        A = np.zeros((n, n), complex)
+        for leg in range(6):
+            r = slice(4 * leg, 4 * leg + 4)
+            A[r, r] = rng.standard_normal((4, 4)) + 1j * rng.standard_normal((4, 4))
+            A[r, 24:] = rng.standard_normal((4, 5)) * (rng.random((4, 5)) < 0.5)
+        A[24:] = rng.standard_normal((5, n)) + 1j * rng.standard_normal((5, n))
+        P, Q = rng.permutation(n), rng.permutation(n)
+        A = A[P][:, Q]
+        b, c = rng.standard_normal(n) + 0j, rng.standard_normal(n) + 1j
+        x, y = np.zeros(n, complex), np.zeros(n, complex)
+        gauss_solve(A.copy(), b.copy(), x, c.copy(), y, True)
+        assert np.allclose(x, np.linalg.solve(A, b), rtol=1e-10, atol=1e-12)
+        assert np.allclose(y, np.linalg.solve(A, c), rtol=1e-10, atol=1e-12)
+    A[:, 3] = 0.0                                               # a zero column: singular, NaN
+    x, y = np.zeros(n, complex), np.zeros(n, complex)
+    gauss_solve(A.copy(), b.copy(), x, c.copy(), y, True)
+    assert np.isnan(x).all() and np.isnan(y).all()
 
 
 def _reference_merge(x, sets, B, tol):
