@@ -585,7 +585,7 @@ def _kernels():
                 opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
                 inline = numba.njit(inline="always", **opts)
                 _prange = numba.prange
-                elimination.ordered_solver = inline(elimination.gauss_solve_ordered)   # gauss_solve's large-matrix path
+                elimination.bind(inline)                    # gauss_solve's helpers compiled first
                 _solve, _coefficients, _evaluate = inline(gauss_solve), inline(_coefficients_py), inline(_evaluate_py)
                 _workspace, _velocity, _predict = inline(_workspace_py), inline(_velocity_py), inline(_predict_py)
                 _correct, _factor = inline(_correct_py), inline(_factor_py)

@@ -24,44 +24,55 @@ import threading
 
 import numpy as np
 
-__all__ = ["gauss_solve", "gauss_solve_ordered", "inverse_norms_compiled", "ORDERED_MIN"]
+__all__ = ["gauss_solve", "gauss_solve_ordered", "pivot_step", "bind", "inverse_norms_compiled", "ORDERED_MIN"]
 
 
 #: matrices from this size on are eliminated in the order of their columns' counts of nonzeros
 ORDERED_MIN = 16
 
 
+def pivot_step(A, b, c, x, y, k, col, first):
+    """Partial pivoting at step k in column ``col``: the row of the largest |re| + |im| from row k on swapped
+    into row k (its columns from ``first`` on, and b, c), the pivot replaced by its reciprocal — one
+    complex reciprocal, scaled by that |re| + |im| (no overflow): multiplications after it, as Numba's
+    complex division costs several.  Returns the reciprocal, or 0 with x, y set to NaN when the column is 0."""
+    n = A.shape[0]
+    p, big = k, abs(A[k, col].real) + abs(A[k, col].imag)
+    for i in range(k + 1, n):
+        v = abs(A[i, col].real) + abs(A[i, col].imag)
+        if v > big:
+            p, big = i, v
+    if big == 0.0:
+        for i in range(n):
+            x[i] = np.nan
+            y[i] = np.nan
+        return 0j
+    if p != k:
+        for j in range(first, n):
+            A[k, j], A[p, j] = A[p, j], A[k, j]
+        b[k], b[p] = b[p], b[k]
+        c[k], c[p] = c[p], c[k]
+    r = 1.0 / big
+    ar, ai = A[k, col].real * r, A[k, col].imag * r
+    m = r / (ar * ar + ai * ai)
+    inv = complex(ar * m, -ai * m)
+    A[k, col] = inv
+    return inv
+
+
 def gauss_solve(A, b, x, c, y, two):
-    """x = A⁻¹ b (and y = A⁻¹ c when ``two``) by Gaussian elimination with partial pivoting (A, b, c
-    overwritten: the diagonal ends as the pivots' reciprocals); NaN if a pivot is 0.  One complex
-    reciprocal per pivot, scaled by the pivot's |re| + |im| (no overflow), and multiplications after it:
-    Numba's complex division is several times a multiplication.  From ORDERED_MIN on,
-    :func:`gauss_solve_ordered` (sparse matrices: the 6-UPS Stewart form's 29 × 29)."""
+    """x = A⁻¹ b (and y = A⁻¹ c when ``two``) by Gaussian elimination with partial pivoting
+    (:func:`pivot_step`; A, b, c overwritten: the diagonal ends as the pivots' reciprocals); NaN if a
+    pivot is 0.  From ORDERED_MIN on, :func:`gauss_solve_ordered` (sparse matrices: the 6-UPS Stewart
+    form's 29 × 29)."""
     n = A.shape[0]
     if n >= ORDERED_MIN:
         ordered_solver(A, b, x, c, y, two)
         return
     for k in range(n):
-        p, big = k, abs(A[k, k].real) + abs(A[k, k].imag)
-        for i in range(k + 1, n):
-            v = abs(A[i, k].real) + abs(A[i, k].imag)
-            if v > big:
-                p, big = i, v
-        if big == 0.0:
-            for i in range(n):
-                x[i] = np.nan
-                y[i] = np.nan
+        inv = pivoting(A, b, c, x, y, k, k, k)
+        if inv == 0:
             return
-        if p != k:
-            for j in range(k, n):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-            b[k], b[p] = b[p], b[k]
-            c[k], c[p] = c[p], c[k]
-        r = 1.0 / big
-        ar, ai = A[k, k].real * r, A[k, k].imag * r
-        m = r / (ar * ar + ai * ai)
-        inv = complex(ar * m, -ai * m)
-        A[k, k] = inv
         for i in range(k + 1, n):
             f = A[i, k] * inv
             if f != 0:
@@ -82,11 +93,11 @@ def gauss_solve(A, b, x, c, y, two):
 
 
 def gauss_solve_ordered(A, b, x, c, y, two):
-    """:func:`gauss_solve` for larger matrices (n ≥ ORDERED_MIN): the columns are eliminated in the order of their number of nonzero entries (fewest first; ties in
-    index order) and each update runs over the pivot row's nonzero columns only: on a sparse matrix (the
-    6-UPS Stewart form's 29 × 29 H_X, 260 entries nonzero) the fill stays small — 570 updates instead of
-    7,000 — and a dense one as before (partial pivoting in each column).  On an 8 × 8 matrix the
-    bookkeeping costs more than it saves (0.55 → 0.70 µs), hence the size limit."""
+    """:func:`gauss_solve` for larger matrices (n ≥ ORDERED_MIN): the columns are eliminated in the order of
+    their number of nonzero entries (fewest first; ties in index order), with partial pivoting in each, and
+    each update runs over the pivot row's nonzero columns only: on a sparse matrix (the 6-UPS Stewart
+    form's 29 × 29 H_X, 260 entries nonzero) the fill stays small — 570 updates instead of 7,000.  On an
+    8 × 8 matrix the bookkeeping costs more than it saves (0.55 → 0.70 µs), hence the size limit."""
     n = A.shape[0]
     order, nz = np.empty(n, np.int64), np.empty(n, np.int64)
     for j in range(n):                                  # columns by their count of nonzeros
@@ -98,26 +109,9 @@ def gauss_solve_ordered(A, b, x, c, y, two):
     order[:] = np.argsort(nz, kind="mergesort")
     for k in range(n):
         col = order[k]
-        p, big = k, abs(A[k, col].real) + abs(A[k, col].imag)
-        for i in range(k + 1, n):
-            v = abs(A[i, col].real) + abs(A[i, col].imag)
-            if v > big:
-                p, big = i, v
-        if big == 0.0:
-            for i in range(n):
-                x[i] = np.nan
-                y[i] = np.nan
+        inv = pivoting(A, b, c, x, y, k, col, 0)
+        if inv == 0:
             return
-        if p != k:
-            for j in range(n):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-            b[k], b[p] = b[p], b[k]
-            c[k], c[p] = c[p], c[k]
-        r = 1.0 / big
-        ar, ai = A[k, col].real * r, A[k, col].imag * r
-        m = r / (ar * ar + ai * ai)
-        inv = complex(ar * m, -ai * m)
-        A[k, col] = inv
         q = 0
         for j in range(k + 1, n):                       # the pivot row's nonzero columns
             if A[k, order[j]] != 0:
@@ -144,9 +138,17 @@ def gauss_solve_ordered(A, b, x, c, y, two):
             y[order[i]] = t * A[i, order[i]]
 
 
-#: what gauss_solve calls from ORDERED_MIN on: the Python function, or (set by the compiled kernels
-#: before they compile) its Numba form
-ordered_solver = gauss_solve_ordered
+#: what the eliminations call: the Python functions, or their Numba forms once :func:`bind` has run
+pivoting, ordered_solver = pivot_step, gauss_solve_ordered
+
+
+def bind(jit) -> None:
+    """Make gauss_solve call the compiled forms of its helpers (``jit``: the kernels' inlining njit) — the
+    compiled kernels call it before they compile gauss_solve (a Numba function can call only Numba
+    functions; the Python ones stay for plain calls and doctests)."""
+    global pivoting, ordered_solver
+    pivoting = jit(pivot_step)
+    ordered_solver = jit(gauss_solve_ordered)
 
 
 def inverse_norms_compiled(M, b=None):
@@ -170,55 +172,46 @@ def inverse_norms_compiled(M, b=None):
     return out, (sol if want else None)
 
 
-def _inverse_block_py(M, rhs, want, out, sol, A, y, d, piv, lo, hi):
-    """Matrices lo … hi − 1 (A, y, d (1 / the pivots), piv: this block's scratch)."""
+def _inverse_block_py(M, rhs, want, out, sol, A, y, perm, spare, lo, hi):
+    """Matrices lo … hi − 1 (A, y, perm (the rows' order, carried through :func:`pivot_step` as its b),
+    spare: this block's scratch).  LU in place — L's multipliers below the diagonal, the pivots'
+    reciprocals on it — then the unit vectors and b through both triangles."""
     n = M.shape[1]
     for k in range(lo, hi):
         finite = True
         for i in range(n):
+            perm[i] = i
             for j in range(n):
                 A[i, j] = M[k, i, j]
                 finite = finite and np.isfinite(A[i, j].real) and np.isfinite(A[i, j].imag)
         if not finite:
             continue
-        bad = False
-        for c in range(n):                              # LU in place, L's multipliers below the diagonal
-            p, big = c, abs(A[c, c].real) + abs(A[c, c].imag)
-            for i in range(c + 1, n):
-                v = abs(A[i, c].real) + abs(A[i, c].imag)
-                if v > big:
-                    p, big = i, v
-            if big == 0.0:
-                bad = True
+        ok = True
+        for c in range(n):
+            inv = pivoting(A, perm, spare, y, y, c, c, 0)
+            if inv == 0:
+                ok = False
                 break
-            piv[c] = p
-            if p != c:
-                for j in range(n):
-                    A[c, j], A[p, j] = A[p, j], A[c, j]
-            inv = 1.0 / A[c, c]
-            d[c] = inv
             for i in range(c + 1, n):
                 f = A[i, c] * inv
                 A[i, c] = f
                 for j in range(c + 1, n):
                     A[i, j] -= f * A[c, j]
-        if bad:
+        if not ok:
             continue
         s = 0.0
         for col in range(n + 1 if want else n):         # the unit vectors, then b
             for i in range(n):
-                y[i] = rhs[k, i] if col == n else (1.0 if i == col else 0.0)
-            for c in range(n):
-                if piv[c] != c:
-                    y[c], y[piv[c]] = y[piv[c]], y[c]
+                r = int(perm[i].real)
+                y[i] = rhs[k, r] if col == n else (1.0 if r == col else 0.0)
             for i in range(n):
                 for j in range(i):
                     y[i] -= A[i, j] * y[j]
             for i in range(n - 1, -1, -1):
-                r = y[i]
+                t = y[i]
                 for j in range(i + 1, n):
-                    r -= A[i, j] * y[j]
-                y[i] = r * d[i]
+                    t -= A[i, j] * y[j]
+                y[i] = t * A[i, i]
             if col == n:
                 for i in range(n):
                     sol[k, i] = y[i]
@@ -232,8 +225,9 @@ def _inverse_kernel_py(M, rhs, want, out, sol):
     """Every matrix of M, in parallel over blocks of 64 (one scratch each)."""
     n = M.shape[1]
     for b in _prange((len(M) + 63) // 64):
-        A, y, d = np.empty((n, n), np.complex128), np.empty(n, np.complex128), np.empty(n, np.complex128)
-        _inverse_block(M, rhs, want, out, sol, A, y, d, np.zeros(n, np.int64), 64 * b, min(64 * b + 64, len(M)))
+        A, y = np.empty((n, n), np.complex128), np.empty(n, np.complex128)
+        perm, spare = np.empty(n, np.complex128), np.empty(n, np.complex128)
+        _inverse_block(M, rhs, want, out, sol, A, y, perm, spare, 64 * b, min(64 * b + 64, len(M)))
 
 
 _prange = range
@@ -251,6 +245,7 @@ def _kernel():
                 import numba
                 opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
                 _prange = numba.prange
+                bind(numba.njit(inline="always", **opts))
                 _inverse_block = numba.njit(**opts)(_inverse_block_py)
                 _KERNEL.append(numba.njit(parallel=True, **opts)(_inverse_kernel_py))
     return _KERNEL[0]
