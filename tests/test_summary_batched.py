@@ -1,7 +1,8 @@
 """The summary's batched pieces against plain references written here: ‖A⁻¹‖_F and A⁻¹ b of the compiled
 elimination kernel (homotopy.elimination) against NumPy's inverse and solve, the tracker's Gaussian
-elimination at extreme scales and, for large sparse matrices, in its column order, and the per-set merging and separation tests of homotopy.solve (batched over
-sets, screened on one line) against set-by-set loops over all pairs."""
+elimination at extreme scales and, for large sparse matrices, in its column order, and the per-set
+merging and separation tests of homotopy.solve (batched over sets, screened on one line) against
+set-by-set loops over all pairs."""
 
 import numpy as np
 
