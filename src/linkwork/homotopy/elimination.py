@@ -102,14 +102,14 @@ def gauss_solve_ordered(A, b, x, c, y, two):
     form's 29 × 29 H_X, 260 entries nonzero) the fill stays small — 570 updates instead of 7,000.  On an
     8 × 8 matrix the bookkeeping costs more than it saves (0.55 → 0.70 µs), hence the size limit."""
     n = A.shape[0]
-    order, nz = np.empty(n, np.int64), np.empty(n, np.int64)
-    for j in range(n):                                  # columns by their count of nonzeros
+    nz = np.empty(n, np.int64)                          # the columns' counts, then the pivot row's columns
+    for j in range(n):
         m = 0
         for i in range(n):
             if A[i, j] != 0:
                 m += 1
         nz[j] = m
-    order[:] = np.argsort(nz, kind="mergesort")
+    order = np.argsort(nz, kind="mergesort")
     for k in range(n):
         col = order[k]
         inv = pivoting(A, b, c, x, y, k, col, 0)
@@ -146,10 +146,12 @@ pivoting, ordered_solver = pivot_step, gauss_solve_ordered
 
 
 def bind(jit) -> None:
-    """Make gauss_solve call the compiled forms of its helpers (``jit``: the kernels' inlining njit) — the
-    compiled kernels call it before they compile gauss_solve (a Numba function can call only Numba
+    """Make gauss_solve call the compiled forms of its helpers (``jit``: the kernels' inlining njit), once —
+    the compiled kernels call it before they compile gauss_solve (a Numba function can call only Numba
     functions; the Python ones stay for plain calls and doctests)."""
     global pivoting, ordered_solver
+    if pivoting is not pivot_step:
+        return
     pivoting = jit(pivot_step)
     ordered_solver = jit(gauss_solve_ordered)
 

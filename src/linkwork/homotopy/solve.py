@@ -130,13 +130,10 @@ def _newton(F: PolySystem, x, group, iters: int = 8):
     return x
 
 
-def _cluster(x, tol):
-    """Labels (N,) grouping points closer than tol (1 + ‖x‖) (greedy, in order: each unlabelled point
-    takes the unlabelled points near it)."""
-    N = len(x)
-    near = np.linalg.norm(x[:, None] - x[None], axis=-1) <= tol * (1.0 + np.linalg.norm(x, axis=1))[:, None]
-    if np.count_nonzero(near) == N:                     # all apart (the usual case): one label each
-        return np.arange(N, dtype=np.int64)
+def _cluster(near):
+    """Labels (N,) grouping points by ``near`` (N, N: point i is within the merge tolerance of point j, as
+    tol (1 + ‖x_i‖)) — greedy, in order: each unlabelled point takes the unlabelled points near it."""
+    N = len(near)
     labels = -np.ones(N, np.int64)
     k = 0
     for i in range(N):
@@ -340,27 +337,28 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
 
 def _merge_sets(xf, gf, B: int, merge_tol: float):
     """(solutions (M, n), their sets (M,), multiplicities (M,)): each set's end points xf (rows of set gf,
-    ascending) merged by :func:`_cluster` — batched: a set whose points are all apart (the usual case) keeps
-    them; only a set with a close pair is clustered."""
+    ascending) merged by :func:`_cluster` — batched: a set whose points the line screen (:func:`_apart`)
+    shows apart (the usual case) keeps them; only the others get a distance table, and are clustered if it
+    has a near pair."""
     keep, mult = np.ones(len(xf), bool), np.ones(len(xf), np.int64)
     if not len(xf):
         return xf, gf, mult
     P, valid = _padded(xf, gf, B)
-    close = np.zeros(B, bool)
     scale = np.where(valid, merge_tol * (1.0 + np.linalg.norm(P, axis=2)), 0.0)
     rest = np.flatnonzero(~_apart(P, valid, scale.max(1, initial=0.0)))
-    for c in _chunks(len(rest), P.shape[1]):
-        b = rest[c]
-        with np.errstate(invalid="ignore"):
-            near = _set_distances(P[b]) <= scale[b][:, :, None]
-        close[b] = near.sum((1, 2)) > valid[b].sum(1)           # a near pair besides each point itself
     cut = np.searchsorted(gf, np.arange(B + 1))
-    for b in np.flatnonzero(close):
-        labels = _cluster(xf[cut[b]:cut[b + 1]], merge_tol)
-        first = np.unique(labels, return_index=True)[1]
-        keep[cut[b]:cut[b + 1]] = False
-        keep[cut[b] + first] = True
-        mult[cut[b] + first] = np.bincount(labels)
+    for c in _chunks(len(rest), P.shape[1]):
+        with np.errstate(invalid="ignore"):
+            near = _set_distances(P[rest[c]]) <= scale[rest[c]][:, :, None]
+        for b, nb in zip(rest[c], near):
+            m = cut[b + 1] - cut[b]
+            if np.count_nonzero(nb) == m:                   # no near pair besides each point itself
+                continue
+            labels = _cluster(nb[:m, :m])
+            first = np.unique(labels, return_index=True)[1]
+            keep[cut[b]:cut[b + 1]] = False
+            keep[cut[b] + first] = True
+            mult[cut[b] + first] = np.bincount(labels)
     return xf[keep], gf[keep], mult[keep]
 
 
