@@ -227,6 +227,33 @@ def test_compiled_parameter_tracks_equal_numpy_for_the_4_bar():
     assert np.all(np.linalg.norm(X - Xr, axis=1) <= 1e-9 * np.linalg.norm(Xr, axis=1))
 
 
+def test_the_estimate_corrector_is_the_numpy_rule_saves_corrections_and_ends_on_the_same_points():
+    # tracker eq. (2): a later correction whose bound ‖ΔX_k‖ θ/(1 − θ) is below tol also ends them
+    _, ps = closure("3-RPS-SS")
+    fam, st = parameter_family(ps), start_set(ps)
+    Pu = np.array([[1.2, 1.0, 0.8], [1.05, 0.9, 1.1]], complex)
+    patch, gamma = random_patch(len(fam.exponents[0]) + 1, 2), np.exp(0.9j)
+    hom, ref = numpy_parameter_homotopy(fam, Pu, st.p_generic, gamma, patch)
+    X0 = np.tile(projective_starts(st.solutions, patch), (2, 1))
+    g = np.repeat(np.arange(2), len(st.solutions))
+    seen = {"strict": 0, "estimate": 0}
+    out = {}
+    for rule in seen:
+        def ev(X, t, grp, rule=rule):
+            seen[rule] += len(X)
+            return hom.evaluate(X, t, grp, generated=False)
+        out[rule] = track(ev, X0, g, first_step=0.5, max_step=1.0, corrector=rule)
+        X, t, status, steps, rej = track_compiled(hom, X0, g, first_step=0.5, max_step=1.0, corrector=rule)
+        assert status.tolist() == out[rule][2].tolist() == [REACHED] * len(X0)
+        assert np.all(np.abs(steps - out[rule][3]) <= 3)
+        assert np.all(np.linalg.norm(X - out[rule][0], axis=1) <= 1e-7 * np.linalg.norm(X, axis=1))
+    assert seen["estimate"] < 0.95 * seen["strict"]
+    Xs, Xe = out["strict"][0], out["estimate"][0]
+    assert np.all(np.linalg.norm(Xs - Xe, axis=1) <= 1e-7 * np.linalg.norm(Xs, axis=1))
+    with pytest.raises(InputError, match="corrector"):
+        track_compiled(hom, X0, g, corrector="loose")
+
+
 @pytest.mark.parametrize("name, values", [("4-bar", [[0.5], [2.0], [-2.9]]), ("3-RPR", None),
                                           ("3-RPS-SS", [[1.2, 1.0, 0.8], [1.0, 1.1, 0.9]])])
 def test_compiled_parameter_homotopy_gives_todays_solutions(name, values):

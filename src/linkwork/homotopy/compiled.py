@@ -230,23 +230,32 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
                    max_correction: float = 0.1, first_step: float = 0.05, max_step: float = 0.5,
                    min_step: float = 1e-14, endgame_t: float = 1e-3, infinity_tol: float = 1e-6,
                    max_steps: int = 20000, step_error: float = 1e-3, t_start=1.0, t_end: float = 0.0,
-                   generated: bool | None = None):
+                   corrector: str = "strict", generated: bool | None = None):
     """Track the paths of ``hom`` from projective start points X (N, n + 1) at t = ``t_start`` (scalar or
     (N,)) to t = ``t_end``, path i in group ``group[i]``: (X, t, status, steps, rejected) as
     :func:`~linkwork.homotopy.tracker.track` returns them (the same rules and defaults), computed by the
-    compiled kernel in parallel over paths.  ``generated``: the structure's straight-line evaluation
+    compiled kernel in parallel over paths.  ``corrector``: when the corrections stop (``"strict"`` or
+    ``"estimate"``: :func:`~linkwork.homotopy.tracker.track`).  ``generated``: the structure's straight-line evaluation
     (True), the table-driven one (False) or, None, the straight-line one for batches large enough
     (:func:`~linkwork.homotopy.straight_line.worth_generating`) — the same sums either way."""
     X, group = hom.points(X, group, "track_compiled")
     N = len(X)
     fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol, step_error,
                      t_end], float)
-    iopt = np.array([corrector_iters, max_steps], np.int64)
+    iopt = np.array([corrector_iters, max_steps, corrector_rule(corrector)], np.int64)
     t = np.array(np.broadcast_to(np.asarray(t_start, float), (N,)))
     status, steps, rejected = (np.zeros(N, np.int64) for _ in range(3))
     if N:
         _kernels()[0](X, group, *hom.kernel_data(N, generated), fopt, iopt, t, status, steps, rejected)
     return X, t, status, steps, rejected
+
+
+def corrector_rule(corrector: str) -> int:
+    """The kernel's code of a ``corrector`` rule: 0 "strict", 1 "estimate"; InputError for another name."""
+    rules = ("strict", "estimate")
+    if corrector not in rules:
+        raise InputError(f"corrector must be one of {rules}, got {corrector!r}")
+    return rules.index(corrector)
 
 
 # ----------------------------------------------------------------------------- kernel bodies (Python)
@@ -438,10 +447,11 @@ def _predict_py(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp):
         Xp[i] = X[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
 
 
-def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, v, iters, tol, max_correction):
-    """Newton on H(·, t) in place, stopping when converged: (ok, e) — ok when converged, contracting and
-    the first step small; e = ‖ΔX₁‖/‖X‖ (the predictor's relative error); v the velocity −H_X⁻¹ H_t at
-    the last point evaluated (the next step's k1: tracker._correct)."""
+def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, v, iters, tol, max_correction, estimate):
+    """Newton on H(·, t) in place, stopping when converged (a step ≤ tol ‖X‖, or with ``estimate`` a later
+    step whose bound (2) of tracker.remaining_error is): (ok, e) — ok when converged, contracting and the
+    first step small; e = ‖ΔX₁‖/‖X‖ (the predictor's relative error); v the velocity −H_X⁻¹ H_t at the
+    last point evaluated (the next step's k1: tracker._correct)."""
     ok, done, prev, first = True, False, 0.0, np.nan
     n1 = len(X)
     for k in range(iters):
@@ -462,6 +472,9 @@ def _correct_py(X, t, g, hd, ws, H, HX, Ht, dX, v, iters, tol, max_correction):
         else:
             ok = ok and nd <= 0.5 * prev
         done = nd <= tol * sc
+        if estimate and k > 0 and nd < prev:
+            theta = nd / prev
+            done = done or nd * theta / (1.0 - theta) <= tol * sc
         prev = nd
         if done:
             break
@@ -488,7 +501,7 @@ def _track_path_py(X, g, t, hd, ws, bufs, fopt, iopt):
     the tables hd, workspace ws and buffers bufs borrowed (:mod:`~linkwork.homotopy.borrow`: the caller owns them)."""
     tol, max_correction, first_step, max_step = fopt[0], fopt[1], fopt[2], fopt[3]
     min_step, endgame_t, infinity_tol, rho, t_end = fopt[4], fopt[5], fopt[6], fopt[7], fopt[8]
-    iters, max_steps = iopt[0], iopt[1]
+    iters, max_steps, estimate = iopt[0], iopt[1], iopt[2] == 1
     n1 = len(X)
     hd, ws, (X,) = _borrow(hd), _borrow(ws), _borrow((X,))
     H, HX, Ht, K, Xt, Xp, dX = _borrow(bufs)
@@ -501,7 +514,7 @@ def _track_path_py(X, g, t, hd, ws, bufs, fopt, iopt):
             _velocity(X, t, g, hd, ws, H, HX, Ht, K[0])
             have_k1 = True
         _predict(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp)
-        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, K[4], iters, tol, max_correction)
+        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, K[4], iters, tol, max_correction, estimate)
         fac = _factor(e, rho)
         if ok:
             X[:] = Xp

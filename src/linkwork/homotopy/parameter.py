@@ -152,8 +152,9 @@ def _evaluator(family, d, patch, Pu, pg, w, gamma, squared):
 
 
 #: the step rules of a retry (:func:`~linkwork.homotopy.solve.with_retries`): the total-degree homotopy's
-#: careful start (first step 0.05, at most 0.5) where the first try starts at half the segment
-RETRY_STEPS = dict(first_step=0.05, max_step=0.5)
+#: careful start (first step 0.05, at most 0.5) where the first try starts at half the segment, and the
+#: strict corrector (tracker eq. (2) is the first try's)
+RETRY_STEPS = dict(first_step=0.05, max_step=0.5, corrector="strict")
 
 
 def segment_gamma(seed: int) -> complex:
@@ -181,7 +182,8 @@ def wide_gamma(seed: int) -> complex:
 def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-8,
                      residual_tol: float = 1e-8, real_tol: float = 1e-8, singular_tol: float = 1e-6,
                      merge_tol: float = 1e-6, infinity_tol: float = 1e-6, max_steps: int = 20000,
-                     gamma: complex | None = None, first_step: float = 0.5, max_step: float = 1.0) -> list:
+                     gamma: complex | None = None, first_step: float = 0.5, max_step: float = 1.0,
+                     corrector: str = "estimate") -> list:
     """One :class:`~linkwork.homotopy.HomotopyResult` per parameter set in ``P_user`` (B, k): the start
     set's paths tracked to every set in one batch (B × S paths); ``seed`` fixes γ (:func:`segment_gamma`,
     unless ``gamma`` is given),
@@ -190,7 +192,9 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     tracker's step rule (1) then adapts): a parameter path from a generic start is short and well
     conditioned, and starting at the total-degree homotopy's 0.05 spent 5 of its ≈ 6.4 steps growing
     the step (Stewart–Gough, 300 instances: 6.8 → 4.9 step attempts per path, all complete, no retry).
-    A retry of an instance takes :data:`RETRY_STEPS` with its new γ.  With
+    The corrections stop on their a-posteriori bound (``corrector="estimate"``, eq. (2) of
+    :mod:`~linkwork.homotopy.tracker`: Stewart–Gough 26.7 → 21.4 evaluations per path); a retry of an
+    instance takes :data:`RETRY_STEPS` with its new γ — smaller steps and the strict rule.  With
     ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
     if Pu.shape[-1] != family.n_params or Pu.ndim != 2:
@@ -231,12 +235,12 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
         def run(X, g, **kw):
             return track_compiled(hom, X, g, **kw)
 
-    def trk(X, a, b, g, tol):
+    def trk(X, a, b, g, tol, rule="strict"):                      # the endgame's runs: strict
         out = run(X, g, tol=tol, infinity_tol=infinity_tol, max_steps=max_steps, t_start=a, t_end=b,
-                  first_step=first_step, max_step=max_step)
+                  first_step=first_step, max_step=max_step, corrector=rule)
         return out[0], out[2]
     group = np.repeat(np.arange(B), S)
-    X, status = trk(X0, 1.0, 0.0, group, tol)
+    X, status = trk(X0, 1.0, 0.0, group, tol, corrector)
     opts = dict(residual_tol=residual_tol, real_tol=real_tol, singular_tol=singular_tol, merge_tol=merge_tol,
                 infinity_tol=infinity_tol)
     Fsq = PolySystem(family.exponents, Csq / w)

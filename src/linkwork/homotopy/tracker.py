@@ -29,7 +29,14 @@ e = ‖ΔX₁‖/‖X‖ is RK4's local error, O(h⁵), so the next step is
 
     h ← h · clip(0.9 (ρ / e)^(1/5), ¼, 2)     (ρ = ``step_error``; at most ``max_step``),      (1)
 
-and a rejected step is at least halved.  Status per path: REACHED (t = 0); INFINITY (t below
+and a rejected step is at least halved.  With ``corrector="estimate"`` a later correction also ends them when
+
+    ‖ΔX_k‖ θ / (1 − θ) ≤ tol ‖X‖,      θ = ‖ΔX_k‖ / ‖ΔX_{k−1}‖ < 1,                       (2)
+
+the a-posteriori bound on the error left by an iteration that contracts by θ (Deuflhard, *Newton Methods
+for Nonlinear Problems*, 2004, §1.2): on the usual step (‖ΔX₁‖ ~ 10⁻³, ‖ΔX₂‖ ~ 10⁻⁶) one correction
+fewer.  The parameter homotopy from a cached start set uses it; the start-set builders (total degree,
+monodromy) and retries keep "strict", whose end points are more accurate, at one correction more.  Status per path: REACHED (t = 0); INFINITY (t below
 ``endgame_t`` with |X₀| < ``infinity_tol`` ‖X‖); ENDGAME (h fell below ``min_step`` once t <
 ``endgame_t``: the usual sign of a singular end point, left to the caller's Newton step); FAILED (h below
 ``min_step`` earlier, or ``max_steps`` steps).
@@ -49,11 +56,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .compiled import ENDGAME, FAILED, INFINITY, REACHED, TRACKING, total_degree_homotopy, track_compiled
+from .compiled import (ENDGAME, FAILED, INFINITY, REACHED, TRACKING, corrector_rule, total_degree_homotopy,
+                       track_compiled)
 from .system import PolySystem, monomials
 
 __all__ = ["TrackResult", "start_solutions", "track_paths", "track", "homotopy_eval", "batched_solve",
-           "projective_terms", "projective_starts", "random_patch", "step_factor",
+           "projective_terms", "projective_starts", "random_patch", "step_factor", "remaining_error",
            "TRACKING", "REACHED", "INFINITY", "ENDGAME", "FAILED"]
 
 
@@ -156,7 +164,7 @@ def _rk4(ev, X, t, dt, group, k1):
     return X + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def _correct(ev, X, t, group, iters, tol, max_correction):
+def _correct(ev, X, t, group, iters, tol, max_correction, estimate=False):
     """Newton on H(·, t), each path stopping when converged: (X, ok (N,), e (N,), V (N, n + 1)) — ok when
     converged, contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error; V the
     velocity −H_X⁻¹ H_t at the last point Newton evaluated (within tol ‖X‖ of the result: the next
@@ -184,8 +192,22 @@ def _correct(ev, X, t, group, iters, tol, max_correction):
         else:
             ok[a] &= nd <= 0.5 * prev[a]
         done[a] |= nd <= tol * scale
+        if estimate and k > 0:
+            done[a] |= remaining_error(nd, prev[a]) <= tol * scale
         prev[a] = nd
     return X, ok & done, first, V
+
+
+def remaining_error(nd, prev):
+    """The a-posteriori bound (2) of the module on the error left after a Newton correction of size ``nd``
+    that followed one of size ``prev``: nd θ / (1 − θ), θ = nd / prev (∞ unless 0 ≤ θ < 1).
+
+    >>> remaining_error(np.array([1e-6, 1e-3, 2.0]), np.array([1e-3, 1e-3, 1.0])).tolist()
+    [1.0010010010010011e-09, inf, inf]
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        theta = nd / prev
+        return np.where((theta >= 0) & (theta < 1), nd * theta / (1.0 - theta), np.inf)
 
 
 def batched_solve_2(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -250,10 +272,12 @@ def random_patch(size: int, seed: int) -> np.ndarray:
 def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, max_correction: float = 0.1,
           first_step: float = 0.05, max_step: float = 0.5, min_step: float = 1e-14, endgame_t: float = 1e-3,
           infinity_tol: float = 1e-6, max_steps: int = 20000, step_error: float = 1e-3, t_start=1.0,
-          t_end: float = 0.0):
+          t_end: float = 0.0, corrector: str = "strict"):
     """The predictor–corrector loop of :func:`track_paths` for any homotopy: ``evaluate(X, t, group)`` →
     (H, H_X, H_t) at projective points X (N, n + 1), X₀ its first column; paths from t = ``t_start``
-    (scalar or (N,)) to ``t_end``.  Returns (X, t, status, steps, rejected), arrays over the paths."""
+    (scalar or (N,)) to ``t_end``; ``corrector`` "strict" (a correction ≤ tol ‖X‖ ends them) or "estimate"
+    (also a later one whose bound (2) is: :func:`remaining_error`).  Returns (X, t, status, steps, rejected), arrays over the paths."""
+    estimate = corrector_rule(corrector) == 1
     X = np.array(X, dtype=complex)
     N = len(X)
     group = np.asarray(group, np.int64)
@@ -270,7 +294,7 @@ def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, ma
         if len(need):
             K1[need], have[need] = _velocity(evaluate, X[need], t[need], group[need]), True
         Xp = _rk4(evaluate, X[a], t[a], dt, group[a], K1[a])
-        Xc, ok, e, V = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction)
+        Xc, ok, e, V = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction, estimate)
         fac = step_factor(e, step_error)
         acc, rej = a[ok], a[~ok]
         K1[acc] = V[ok]
