@@ -364,21 +364,20 @@ def _merge_sets(xf, gf, B: int, merge_tol: float):
 
 def _certify(Fsq: PolySystem, sols, sg, real, singular):
     """(sols polished, alpha, beta, certified, residual) — real nonsingular solutions of real sets polished
-    by real Newton and tested at the real point, the other nonsingular ones where they are (batched over
-    sets); ``residual`` ‖F̃(x)‖∞ at the polished points from the α-test's evaluation (NaN at the singular
-    ones, which are not tested)."""
+    by real Newton and tested at the real point, the other nonsingular ones tested where they are (the end
+    points' affine Newton of :func:`end_points` left them at the rounding level; batched over sets);
+    ``residual`` ‖F̃(x)‖∞ at the tested points from the α-test's evaluation (NaN at the singular ones,
+    which are not tested)."""
     k = len(sols)
     real_coeffs = ~np.any(Fsq.coefficients.imag != 0, axis=(1, 2))[sg]     # real Newton: a real system only
     polish = real & ~singular & real_coeffs
     alpha, beta, cert, resid = np.full(k, np.inf), np.full(k, np.inf), np.zeros(k, bool), np.full(k, np.nan)
-    other = ~singular & ~polish
-    for rows, iters, to_real in ((polish, 3, True), (other, 2, False)):
-        if rows.any():
-            x0 = sols[rows].real.astype(complex) if to_real else sols[rows]
-            xs = _newton(Fsq, x0, sg[rows], iters)
-            sols[rows] = xs.real if to_real else xs
-            a = alpha_test(Fsq, sols[rows].real if to_real else sols[rows], sg[rows])
-            alpha[rows], beta[rows], cert[rows], resid[rows] = a["alpha"], a["beta"], a["certified"], a["residual"]
+    if polish.any():
+        sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), sg[polish], 3).real
+    tested = ~singular
+    if tested.any():
+        a = alpha_test(Fsq, sols[tested], sg[tested])
+        alpha[tested], beta[tested], cert[tested], resid[tested] = a["alpha"], a["beta"], a["certified"], a["residual"]
     return sols, alpha, beta, cert, resid
 
 
