@@ -212,9 +212,9 @@ def test_large_regular_postures_are_not_sent_to_the_endgame(monkeypatch):
     asked, calls = [], []
     real_test, real_runner = hs.projective_singular, hp.endgame_runner
 
-    def test_spy(F, x, tol, group=None):
+    def test_spy(F, x, tol, group=None, values=None):
         asked.append(len(x))
-        return real_test(F, x, tol, group)
+        return real_test(F, x, tol, group, values)
 
     def runner_spy(*a, **k):
         run = real_runner(*a, **k)

@@ -94,10 +94,33 @@ def test_merged_sets_equal_the_set_by_set_greedy_clustering():
             x = np.concatenate([x, x[:2] + 1e-9, x[:1].conj()])  # duplicates and a conjugate
         parts.append(x), sets.append(np.full(len(x), b))
     x, sets = np.concatenate(parts), np.concatenate(sets)
-    sols, sg, mult = _merge_sets(x, sets, B, 1e-6)
+    sols, sg, mult, kept = _merge_sets(x, sets, B, 1e-6)
     rs, rg, rm = _reference_merge(x, sets, B, 1e-6)
     assert np.array_equal(sols, rs) and np.array_equal(sg, rg) and np.array_equal(mult, rm)
-    assert mult.max() >= 2
+    assert mult.max() >= 2 and np.array_equal(x[kept], sols) and np.array_equal(sets[kept], sg)
+
+
+def test_projective_jacobian_from_the_affine_values_is_the_evaluated_one():
+    # Euler's identity: ∂F^h/∂X at (1, x)/r from F(x), DF(x) equals system_eval's projective evaluation,
+    # and the singularity verdicts agree (a double root, a large regular root, generic roots)
+    from linkwork.homotopy.solve import _projective_jacobian, projective_singular
+    from linkwork.homotopy.system import PolySystem
+    from linkwork.homotopy.evaluation import system_eval
+    rng = np.random.default_rng(11)
+    E = np.array([[2, 0], [1, 1], [0, 2], [1, 0], [0, 1], [0, 0]])
+    F = PolySystem(E, rng.standard_normal((3, 2, 6)) + 1j * rng.standard_normal((3, 2, 6)))
+    x = 3 * (rng.standard_normal((30, 2)) + 1j * rng.standard_normal((30, 2)))
+    g = np.arange(30) % 3
+    f, J = system_eval(F, x, g)
+    X = np.concatenate([np.ones((30, 1)), x], 1)
+    r = np.linalg.norm(X, axis=1, keepdims=True)
+    Jp = system_eval(F, X / r, g, projective=True)[1]
+    assert np.allclose(_projective_jacobian(F, x, r, f, J), Jp, rtol=0, atol=1e-13 * np.abs(Jp).max())
+    D = PolySystem(np.array([[2], [1], [0]]), np.array([[[1.0, -2.0, 1.0]], [[1e-4, -1.0, 1.0]]]))  # (x − 1)²; ≈ 1, 9999
+    xs = np.array([[1.0], [9998.9999]])
+    fv, Jv = system_eval(D, xs, np.array([0, 1]))
+    for values in (None, (fv, Jv)):
+        assert projective_singular(D, xs, 1e-6, np.array([0, 1]), values).tolist() == [True, False]
 
 
 def test_separated_sets_equal_the_pairwise_ball_test():

@@ -139,16 +139,17 @@ def inverse_norms(M) -> np.ndarray:
     return inverse_norms_compiled(np.asarray(M))[0]
 
 
-def alpha_test(F: PolySystem, x, group=None) -> dict:
+def alpha_test(F: PolySystem, x, group=None, values=None) -> dict:
     """Smale's α-test at points x (k, n) of the square system ``F`` (point i of coefficient set
     ``group[i]``, default 0): a dict of arrays ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu``
     (an upper bound of :func:`condition_number`: its Frobenius form ‖S⁻¹‖_F where that already certifies,
     else the exact value), ``certified`` (α < ALPHA_0 — the same verdict as with the exact μ), ``radius``
     (2β: the zero lies within it) and ``residual`` (‖F(x)‖∞).  β and the bound of μ come from one LU of
-    S = diag(scaling)⁻¹ DF per point (S y = F / scaling is DF y = F)."""
+    S = diag(scaling)⁻¹ DF per point (S y = F / scaling is DF y = F).  ``values`` (F(x), DF(x)) if already
+    evaluated."""
     x = np.atleast_2d(np.asarray(x, dtype=complex))
     g = np.zeros(len(x), np.int64) if group is None else np.asarray(group, np.int64)
-    f, J = system_eval(F, x, g)
+    f, J = system_eval(F, x, g) if values is None else values
     D = group_degrees(F).max(1).astype(float)[g]
     S, good, scaling = _scaled_jacobian(F, x, J, g)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -21,7 +21,7 @@ from ..errors import InputError
 from .compiled import total_degree_homotopy
 from .tracker import projective_eval
 
-__all__ = ["system_eval", "system_newton", "system_homotopy", "use_homotopy"]
+__all__ = ["system_eval", "system_newton", "system_homotopy", "system_degrees", "use_homotopy"]
 
 _SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -44,6 +44,15 @@ def system_eval(F, x, group=None, jacobian: bool = True, projective: bool = Fals
     if projective:
         return H[:, :m], HX[:, :m]
     return H[:, :m], (HX[:, :m, 1:] if jacobian else None)
+
+
+def system_degrees(F) -> np.ndarray:
+    """The degrees (n,) ``system_eval(F, X, projective=True)`` homogenises a square ``F`` with: those of the
+    homotopy :func:`system_homotopy` evaluates it on (F's own, or the tracking degrees :func:`use_homotopy`
+    set); F's degrees for a system that is not square."""
+    if F.n_vars != F.n_eqs:
+        return np.asarray(F.degrees)
+    return np.asarray(system_homotopy(F).degrees)
 
 
 def system_homotopy(F):

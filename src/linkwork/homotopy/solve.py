@@ -32,7 +32,7 @@ from ..errors import InputError
 from .certify import alpha_test, group_degrees, inverse_norms
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
-from .evaluation import system_eval, system_newton, use_homotopy
+from .evaluation import system_degrees, system_eval, system_newton, use_homotopy
 from .newton import newton_compiled
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
@@ -218,12 +218,13 @@ def _singular_ends(Fsq, evaluate, Xe, ci, act, status, g, opts) -> np.ndarray:
     return cand[sing | (status[ci[cand]] == ENDGAME)]
 
 
-def projective_singular(F: PolySystem, x, tol: float, group=None) -> np.ndarray:
+def projective_singular(F: PolySystem, x, tol: float, group=None, values=None) -> np.ndarray:
     """(k,) whether each solution x (k, n) of F is singular: σ_min/σ_max < ``tol`` of the projective
     Newton matrix [∂F^h/∂X (X); X̄ᵀ] at the unit representative X = (1, x)/‖(1, x)‖ (Shub & Smale's
     projective Newton method) — intrinsic to the solution: a large regular solution, whose affine DF has
     σ_min/σ_max ~ ‖x‖^(1−d), is not called singular; a double root is, in either chart.  ``group`` (k,):
-    each solution's coefficient set (default 0).
+    each solution's coefficient set (default 0); ``values`` (F(x), DF(x)) if already evaluated — then
+    ∂F^h/∂X at (1, x) is (d_i F_i − DF_i x, DF_i) (Euler's identity) instead of a second evaluation.
 
     >>> E = np.array([[2], [1], [0]])
     >>> F = PolySystem(E, np.array([[1.0, -2.0, 1.0]]))                       # (x − 1)²
@@ -237,10 +238,23 @@ def projective_singular(F: PolySystem, x, tol: float, group=None) -> np.ndarray:
     if not len(x):
         return np.zeros(0, bool)
     X = np.concatenate([np.ones((len(x), 1)), x], 1)
-    X /= np.linalg.norm(X, axis=1, keepdims=True)
-    _, J = system_eval(F, X, group, projective=True)
+    r = np.linalg.norm(X, axis=1, keepdims=True)
+    X /= r
+    if values is None:
+        _, J = system_eval(F, X, group, projective=True)
+    else:
+        J = _projective_jacobian(F, x, r, *values)
     M = np.concatenate([J, X.conj()[:, None, :]], 1)
     return ratio_below(M, tol)
+
+
+def _projective_jacobian(F: PolySystem, x, r, f, J):
+    """∂F^h/∂X (k, n, n + 1) at X = (1, x)/r from f = F(x), J = DF(x) (k, n, n): at (1, x) the columns
+    (d_i f_i − J_i · x, J_i) by Euler's identity Σ_j X_j ∂_j F_i^h = d_i F_i^h, each row then times
+    r^{1 − d_i} (∂F_i^h is homogeneous of degree d_i − 1); d the degrees :func:`system_eval` homogenises with."""
+    d = np.asarray(system_degrees(F), float)
+    col0 = d * f - np.einsum("kij,kj->ki", J, x)
+    return np.concatenate([col0[:, :, None], J], 2) * (r ** (1.0 - d))[:, :, None]
 
 
 def ratio_below(M, tol: float) -> np.ndarray:
@@ -336,13 +350,13 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
 
 
 def _merge_sets(xf, gf, B: int, merge_tol: float):
-    """(solutions (M, n), their sets (M,), multiplicities (M,)): each set's end points xf (rows of set gf,
+    """(solutions (M, n), their sets (M,), multiplicities (M,), their rows of xf (M,)): each set's end points xf (rows of set gf,
     ascending) merged by :func:`_cluster` — batched: a set whose points the line screen (:func:`_apart`)
     shows apart (the usual case) keeps them; only the others get a distance table, and are clustered if it
     has a near pair."""
     keep, mult = np.ones(len(xf), bool), np.ones(len(xf), np.int64)
     if not len(xf):
-        return xf, gf, mult
+        return xf, gf, mult, np.zeros(0, np.int64)
     P, valid = _padded(xf, gf, B)
     scale = np.where(valid, merge_tol * (1.0 + np.linalg.norm(P, axis=2)), 0.0)
     rest = np.flatnonzero(~_apart(P, valid, scale.max(1, initial=0.0)))
@@ -359,25 +373,26 @@ def _merge_sets(xf, gf, B: int, merge_tol: float):
             keep[cut[b]:cut[b + 1]] = False
             keep[cut[b] + first] = True
             mult[cut[b] + first] = np.bincount(labels)
-    return xf[keep], gf[keep], mult[keep]
+    return xf[keep], gf[keep], mult[keep], np.flatnonzero(keep)
 
 
-def _certify(Fsq: PolySystem, sols, sg, real, singular):
+def _certify(Fsq: PolySystem, sols, sg, real, singular, values):
     """(sols polished, alpha, beta, certified, residual) — real nonsingular solutions of real sets polished
     by real Newton and tested at the real point, the other nonsingular ones tested where they are (the end
     points' affine Newton of :func:`end_points` left them at the rounding level; batched over sets);
     ``residual`` ‖F̃(x)‖∞ at the tested points from the α-test's evaluation (NaN at the singular ones,
-    which are not tested)."""
+    which are not tested); ``values`` (F̃, DF̃) at ``sols`` as given (the complex ones' α-test uses them)."""
     k = len(sols)
     real_coeffs = ~np.any(Fsq.coefficients.imag != 0, axis=(1, 2))[sg]     # real Newton: a real system only
     polish = real & ~singular & real_coeffs
     alpha, beta, cert, resid = np.full(k, np.inf), np.full(k, np.inf), np.zeros(k, bool), np.full(k, np.nan)
+    other = ~singular & ~polish
     if polish.any():
         sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), sg[polish], 3).real
-    tested = ~singular
-    if tested.any():
-        a = alpha_test(Fsq, sols[tested], sg[tested])
-        alpha[tested], beta[tested], cert[tested], resid[tested] = a["alpha"], a["beta"], a["certified"], a["residual"]
+    for rows, vals in ((polish, None), (other, values)):
+        if rows.any():
+            a = alpha_test(Fsq, sols[rows], sg[rows], None if vals is None else (vals[0][rows], vals[1][rows]))
+            alpha[rows], beta[rows], cert[rows], resid[rows] = a["alpha"], a["beta"], a["certified"], a["residual"]
     return sols, alpha, beta, cert, resid
 
 
@@ -391,18 +406,22 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     D = group_degrees(Fsq).max(1)
     fe = np.flatnonzero(kind == 0)
     xe, ge = x[fe], gp[fe]
-    res = np.abs(system_eval(Fsq, xe, ge, jacobian=False)[0]).max(1, initial=0) if len(fe) else np.zeros(0)
+    f, J = system_eval(Fsq, xe, ge) if len(fe) else (np.zeros((0, Fsq.n_eqs), complex), None)
+    res = np.abs(f).max(1, initial=0)
     same = Ffull.coefficients.shape == Fsq.coefficients.shape and np.array_equal(Ffull.coefficients, Fsq.coefficients)
     full = res if same or not len(fe) else np.abs(system_eval(Ffull, xe, ge, jacobian=False)[0]).max(1, initial=0)
     bound = opts["residual_tol"] * (1 + np.linalg.norm(xe, axis=1)) ** D[ge]
     ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
     fin = ended & (full <= bound)                               # ... and of F itself
-    sols, sg, mult = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
-    singular = projective_singular(Fsq, sols, opts["singular_tol"], sg)
+    sols, sg, mult, kept = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
+    values = (f[fin][kept], J[fin][kept]) if len(fe) and J is not None else None     # at sols: one evaluation
+    singular = projective_singular(Fsq, sols, opts["singular_tol"], sg, values)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
-    sols, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, singular)
+    sols, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, singular, values)
     redo = np.flatnonzero(~np.isfinite(resid)) if same else np.arange(len(sols))   # the α-test evaluated Fsq
-    if len(redo):
+    if len(redo) and same and values is not None:                                 # the singular ones: not moved
+        resid[redo] = np.abs(values[0][redo]).max(1, initial=0)
+    elif len(redo):
         f = system_eval(Fsq if same else Ffull, sols[redo], sg[redo], jacobian=False)[0]
         resid[redo] = np.abs(f).max(1, initial=0)
     return _per_set(B, gp, kind, ge, ended, fin, sols, sg, mult, real, singular, cert, beta, alpha, resid)
