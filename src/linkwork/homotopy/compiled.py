@@ -61,6 +61,10 @@ __all__ = ["AtomHomotopy", "total_degree_homotopy", "track_compiled", "kernel_pa
 
 TRACKING, REACHED, INFINITY, ENDGAME, FAILED = 0, 1, 2, 3, 4
 
+#: corrector="estimate" ends the corrections on their bound only on steps that end above this t; below it
+#: (the endgame's zone, where paths end singular or at infinity) the rule is strict
+ESTIMATE_UNTIL = 0.1
+
 
 # ----------------------------------------------------------------------------- the homotopy data
 @dataclass(frozen=True, eq=False)
@@ -235,7 +239,7 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
     (N,)) to t = ``t_end``, path i in group ``group[i]``: (X, t, status, steps, rejected) as
     :func:`~linkwork.homotopy.tracker.track` returns them (the same rules and defaults), computed by the
     compiled kernel in parallel over paths.  ``corrector``: when the corrections stop (``"strict"`` or
-    ``"estimate"``: :func:`~linkwork.homotopy.tracker.track`).  ``generated``: the structure's straight-line evaluation
+    ``"estimate"`` above t = ESTIMATE_UNTIL: :func:`~linkwork.homotopy.tracker.track`).  ``generated``: the structure's straight-line evaluation
     (True), the table-driven one (False) or, None, the straight-line one for batches large enough
     (:func:`~linkwork.homotopy.straight_line.worth_generating`) — the same sums either way."""
     X, group = hom.points(X, group, "track_compiled")
@@ -514,7 +518,8 @@ def _track_path_py(X, g, t, hd, ws, bufs, fopt, iopt):
             _velocity(X, t, g, hd, ws, H, HX, Ht, K[0])
             have_k1 = True
         _predict(X, t, dt, g, hd, ws, H, HX, Ht, K, Xt, Xp)
-        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, K[4], iters, tol, max_correction, estimate)
+        ok, e = _correct(Xp, t + dt, g, hd, ws, H, HX, Ht, dX, K[4], iters, tol, max_correction,
+                         estimate and t + dt > ESTIMATE_UNTIL)
         fac = _factor(e, rho)
         if ok:
             X[:] = Xp

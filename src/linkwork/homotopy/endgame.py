@@ -133,17 +133,23 @@ def _dxds(v, t: float, c) -> np.ndarray:
     return (c * s ** (c - 1.0))[:, None] * v
 
 
-def endgame_runner(track: Callable, evaluate: Callable, X_start, group, *, tol: float = 1e-11) -> Callable:
+def endgame_runner(track: Callable, evaluate: Callable, X_start, group, *, tol: float = 1e-11,
+                   lead_tol: float = 1e-8) -> Callable:
     """``run(idx)`` → (X (k, n + 1), agreement (k,)) for :func:`~linkwork.homotopy.solve.end_points`: the paths
-    ``idx`` tracked again from their start points X_start[idx] at t = 1 to t_e (``track(X, t_from, t_to,
-    group, tol)`` → (X, status)), then :func:`power_series_endgame` with samples tracked to ``tol``."""
+    ``idx`` tracked again from their start points X_start[idx] at t = 1 to 2 t_e at the tracking accuracy
+    ``lead_tol``, on to t_e at ``tol`` (``track(X, t_from, t_to, group, tol)`` → (X, status)), then
+    :func:`power_series_endgame` with samples tracked to ``tol``.  Only the samples need ``tol``: the whole
+    path at 1e-11 took the 6-UPS Stewart–Gough's singular ends 46 steps and 65 rejections, and lost 36 of 84."""
     X_start, group = np.asarray(X_start), np.asarray(group, np.int64)
 
     def run(idx):
         idx = np.asarray(idx, np.int64)
         x = np.full((len(idx), X_start.shape[1]), np.nan + 0j)
         ok = np.full(len(idx), np.inf)
-        Xe, status = track(X_start[idx], 1.0, ENDGAME_START, group[idx], tol)
+        Xe, status = track(X_start[idx], 1.0, 2 * ENDGAME_START, group[idx], lead_tol)
+        on = np.flatnonzero(status == REACHED)
+        if len(on):
+            Xe[on], status[on] = track(Xe[on], 2 * ENDGAME_START, ENDGAME_START, group[idx][on], tol)
         at = np.flatnonzero(status == REACHED)
         if len(at):
             x[at], _, ok[at] = power_series_endgame(

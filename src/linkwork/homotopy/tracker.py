@@ -35,7 +35,8 @@ and a rejected step is at least halved.  With ``corrector="estimate"`` a later c
 
 the a-posteriori bound on the error left by an iteration that contracts by θ (Deuflhard, *Newton Methods
 for Nonlinear Problems*, 2004, §1.2): on the usual step (‖ΔX₁‖ ~ 10⁻³, ‖ΔX₂‖ ~ 10⁻⁶) one correction
-fewer.  The parameter homotopy from a cached start set uses it; the start-set builders (total degree,
+fewer — on steps that end above t = ``ESTIMATE_UNTIL`` (0.1) only: nearer the end, where paths end
+singular or at infinity, the rule is strict (with (2) to t = 0 one of the PUMA's 8 solutions was lost).  The parameter homotopy from a cached start set uses it; the start-set builders (total degree,
 monodromy) and retries keep "strict", whose end points are more accurate, at one correction more.  Status per path: REACHED (t = 0); INFINITY (t below
 ``endgame_t`` with |X₀| < ``infinity_tol`` ‖X‖); ENDGAME (h fell below ``min_step`` once t <
 ``endgame_t``: the usual sign of a singular end point, left to the caller's Newton step); FAILED (h below
@@ -56,8 +57,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .compiled import (ENDGAME, FAILED, INFINITY, REACHED, TRACKING, corrector_rule, total_degree_homotopy,
-                       track_compiled)
+from .compiled import (ENDGAME, ESTIMATE_UNTIL, FAILED, INFINITY, REACHED, TRACKING, corrector_rule,
+                       total_degree_homotopy, track_compiled)
 from .system import PolySystem, monomials
 
 __all__ = ["TrackResult", "start_solutions", "track_paths", "track", "homotopy_eval", "batched_solve",
@@ -164,7 +165,7 @@ def _rk4(ev, X, t, dt, group, k1):
     return X + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def _correct(ev, X, t, group, iters, tol, max_correction, estimate=False):
+def _correct(ev, X, t, group, iters, tol, max_correction, estimate=None):
     """Newton on H(·, t), each path stopping when converged: (X, ok (N,), e (N,), V (N, n + 1)) — ok when
     converged, contracting and the first step small; e = ‖ΔX₁‖/‖X‖, the predictor's relative error; V the
     velocity −H_X⁻¹ H_t at the last point Newton evaluated (within tol ‖X‖ of the result: the next
@@ -192,8 +193,8 @@ def _correct(ev, X, t, group, iters, tol, max_correction, estimate=False):
         else:
             ok[a] &= nd <= 0.5 * prev[a]
         done[a] |= nd <= tol * scale
-        if estimate and k > 0:
-            done[a] |= remaining_error(nd, prev[a]) <= tol * scale
+        if estimate is not None and k > 0:                      # (N,): where the bound (2) may end them
+            done[a] |= estimate[a] & (remaining_error(nd, prev[a]) <= tol * scale)
         prev[a] = nd
     return X, ok & done, first, V
 
@@ -294,7 +295,8 @@ def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, ma
         if len(need):
             K1[need], have[need] = _velocity(evaluate, X[need], t[need], group[need]), True
         Xp = _rk4(evaluate, X[a], t[a], dt, group[a], K1[a])
-        Xc, ok, e, V = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction, estimate)
+        Xc, ok, e, V = _correct(evaluate, Xp, t[a] + dt, group[a], corrector_iters, tol, max_correction,
+                                (t[a] + dt > ESTIMATE_UNTIL) if estimate else None)
         fac = step_factor(e, step_error)
         acc, rej = a[ok], a[~ok]
         K1[acc] = V[ok]
