@@ -252,6 +252,13 @@ def test_the_estimate_corrector_is_the_numpy_rule_saves_corrections_and_ends_on_
     assert np.all(np.linalg.norm(Xs - Xe, axis=1) <= 1e-7 * np.linalg.norm(Xs, axis=1))
     with pytest.raises(InputError, match="corrector"):
         track_compiled(hom, X0, g, corrector="loose")
+    # below t = ESTIMATE_UNTIL the rule is strict: from there on both rules take the same steps exactly
+    from linkwork.homotopy.compiled import ESTIMATE_UNTIL
+    Xm = out["strict"][0]
+    a, b = (track_compiled(hom, track_compiled(hom, X0, g, t_end=ESTIMATE_UNTIL)[0], g, t_start=ESTIMATE_UNTIL,
+                           corrector=rule) for rule in ("strict", "estimate"))
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[3], b[3]) and np.array_equal(a[4], b[4])
+    assert np.all(np.linalg.norm(a[0] - Xm, axis=1) <= 1e-7 * np.linalg.norm(Xm, axis=1))
 
 
 @pytest.mark.parametrize("name, values", [("4-bar", [[0.5], [2.0], [-2.9]]), ("3-RPR", None),

@@ -79,6 +79,26 @@ def test_start_set_tracks_to_a_real_instance_like_the_total_degree_homotopy():
     assert _same_sets(r.solutions, ref.solutions)
 
 
+def test_a_start_set_rebased_to_another_point_solves_it_and_is_kept_where_paths_merge():
+    from linkwork.homotopy.parameter import rebased
+    fam, p = dense_family(2, 3, seed=5)
+    x0, p0 = seed_point(fam, np.array([0.2 + 0.1j, -0.3 + 0.5j]), p)
+    st = start_set_by_monodromy(fam, x0, p0, seed=4)
+    pc = np.array([0.4 + 0.3j, -0.7 + 0.2j])
+    moved = rebased(fam, st, pc)
+    assert np.array_equal(moved.p_generic, pc) and len(moved.solutions) == 9
+    assert _same_sets(moved.solutions, solve_polynomials(fam.system(pc[None])).solutions)
+    [r] = track_parameters(fam, moved, np.array([[0.3 + 0.0j, -1.1 + 0.0j]]))          # and it is a start set
+    assert r.complete and _same_sets(r.solutions, solve_polynomials(fam.system(np.array([[0.3, -1.1]]))).solutions)
+    # x² − p at p = 0: the two start solutions merge into a double root — not a start set; st is kept
+    def square(P):
+        P = np.atleast_2d(P)
+        return np.stack([np.ones(len(P)), -P[:, 0]], -1)[:, None]
+    fam1 = ParameterFamily(np.array([[2], [0]]), square, 1)
+    st1 = type(st)(np.array([[1.0 + 0j], [-1.0 + 0j]]), np.array([1.0 + 0j]), st.counts)
+    assert rebased(fam1, st1, np.array([0.0 + 0j])) is st1
+
+
 def test_unstable_monodromy_and_bad_seeds_are_errors():
     fam, p = dense_family(2, 2, seed=7)
     x0, p0 = seed_point(fam, np.array([0.1 + 0.3j, 0.4 - 0.2j]), p)

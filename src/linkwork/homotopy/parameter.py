@@ -63,7 +63,7 @@ from .solve import end_points, normalise_rows, solve_polynomials, square_up_coef
 from .system import PolySystem
 from .tracker import projective_starts, projective_terms, random_patch, track
 
-__all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters", "structure_key",
+__all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters", "rebased", "structure_key",
            "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION",
            "segment_gamma", "wide_gamma"]
 
@@ -248,6 +248,29 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
         use_homotopy(Fsq, hom)
     x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group), newton)
     return summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
+
+
+def rebased(fam: ParameterFamily, st: StartSet, p, tries: int = 3) -> StartSet:
+    """The start set ``st`` carried to the parameter point p (k,) — for a mechanism a generic point of its own
+    size, where monodromy's p₀ is wherever its seed's Gauss–Newton left it (the 6-UPS Stewart–Gough's had
+    a leg length of 0.17i: start solutions with ‖x‖ ~ 10²–10³, every solve's paths 18 steps long in the
+    median) — if every path arrives, at as many distinct solutions (strict corrector, the retries' step
+    rules; another γ up to ``tries`` times); else ``st``.
+
+    >>> def coefficients(P):                                     # x² − p
+    ...     P = np.atleast_2d(P)
+    ...     return np.stack([np.ones(len(P)), -P[:, 0]], -1)[:, None]
+    >>> fam = ParameterFamily(np.array([[2], [0]]), coefficients, 1)
+    >>> st = StartSet(np.array([[1.0 + 0j], [-1.0]]), np.array([1.0 + 0j]), np.zeros(3, np.int64))
+    >>> moved = rebased(fam, st, np.array([4.0 + 1j]))
+    >>> np.round(moved.solutions[:, 0] ** 2, 10).tolist(), moved.p_generic.tolist()
+    ([(4+1j), (4+1j)], [(4+1j)])
+    """
+    for k in range(tries):
+        [r] = track_parameters(fam, st, np.asarray(p, complex)[None], seed=k, **RETRY_STEPS)
+        if r.complete and r.counts["finite"] == len(st.solutions):
+            return StartSet(np.array(r.solutions, complex), np.asarray(p, complex), st.counts)
+    return st
 
 
 def structure_key(*parts) -> str:

@@ -46,7 +46,7 @@ from ..homotopy import PolySystem, monomial_form, solve_polynomials
 from ..homotopy.solve import with_retries
 from ..homotopy.atoms import atom_form
 from ..homotopy.parameter import (RETRY_STEPS, ParameterFamily, build_start_set, cached_start_set, start_set_path,
-                                 StartSet, structure_key, track_parameters)
+                                 rebased, structure_key, track_parameters)
 from .errors import NoAssemblyError, refuse_helical
 from .loopmodel import LoopModel, output_frame
 from .options import check_options
@@ -57,7 +57,7 @@ from .results import LoopSolution
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
            "HomotopyModes", "CHOP", "parameter_family", "generic_parameters", "start_set_key", "start_set",
            "homotopy_solve_batch", "homotopy_modes_batch", "real_mode_counts", "START_METHODS", "DIRECT_MAX_PATHS",
-           "CLASSES", "complex_q", "class_keys", "loop_parameters", "monodromy_start_set", "rebased", "resolve_start",
+           "CLASSES", "complex_q", "class_keys", "loop_parameters", "monodromy_start_set", "resolve_start",
            "start_set_info"]
 
 #: how homotopy_solve starts: every path of the total-degree homotopy, the cached generic start set, or
@@ -393,42 +393,16 @@ def loop_parameters(ps: PolynomialSystem, seed: int) -> np.ndarray:
 
 
 def monodromy_start_set(ps: PolynomialSystem, classes: str = "output", *, seed: int = 0, stable_loops: int = 10):
-    """The start set of the closure by monodromy (:mod:`linkwork.homotopy.monodromy`): one solution per
-    class (``classes``: "output" — a pose of the output frame — or "configuration") over a random
-    complex parameter point, with loops through :func:`loop_parameters` points — then carried to
-    :func:`generic_parameters` (:func:`rebased`)."""
+    """The start set of the closure by monodromy (:mod:`linkwork.homotopy.monodromy`): one solution per class
+    (``classes``: "output" — a pose of the output frame — or "configuration") over a random complex point,
+    loops through :func:`loop_parameters` points, then carried to :func:`generic_parameters` (``rebased``)."""
     from ..homotopy.monodromy import start_set_by_monodromy
-    fam = parameter_family(ps)
-    rng = np.random.default_rng(seed + 4242)
+    fam, rng = parameter_family(ps), np.random.default_rng(seed + 4242)
     x0, p0 = _seed(ps, fam, rng, seed)
-    keys = class_keys(ps, classes)
-    st = start_set_by_monodromy(fam, x0, p0, classify=keys, seed=seed, stable_loops=stable_loops,
+    st = start_set_by_monodromy(fam, x0, p0, classify=class_keys(ps, classes), seed=seed, stable_loops=stable_loops,
                                 random_parameters=lambda i: loop_parameters(ps, seed * 1_000_003 + i + 11),
                                 fresh_points=lambda i: _seed(ps, fam, rng, seed + 5000 + 31 * i))
     return rebased(fam, st, generic_parameters(ps, seed))
-
-
-def rebased(fam: ParameterFamily, st: StartSet, p, tries: int = 3) -> StartSet:
-    """The start set ``st`` carried to the parameter point p (k,) — a generic point of the mechanism's own
-    size (:func:`generic_parameters`), where monodromy's p₀ is wherever its seed's Gauss–Newton left it
-    (the 6-UPS Stewart–Gough's had a leg length of 0.17i: start solutions with ‖x‖ ~ 10²–10³, every solve's
-    paths 18 steps long in the median) — if every path arrives, at as many distinct solutions (strict
-    corrector, the retries' step rules; another γ up to ``tries`` times); else ``st``.
-
-    >>> def coefficients(P):                                     # x² − p
-    ...     P = np.atleast_2d(P)
-    ...     return np.stack([np.ones(len(P)), -P[:, 0]], -1)[:, None]
-    >>> fam = ParameterFamily(np.array([[2], [0]]), coefficients, 1)
-    >>> st = StartSet(np.array([[1.0 + 0j], [-1.0]]), np.array([1.0 + 0j]), np.zeros(3, np.int64))
-    >>> moved = rebased(fam, st, np.array([4.0 + 1j]))
-    >>> np.round(moved.solutions[:, 0] ** 2, 10).tolist(), moved.p_generic.tolist()
-    ([(4+1j), (4+1j)], [(4+1j)])
-    """
-    for k in range(tries):
-        [r] = track_parameters(fam, st, np.asarray(p, complex)[None], seed=k, **RETRY_STEPS)
-        if r.complete and r.counts["finite"] == len(st.solutions):
-            return StartSet(np.array(r.solutions, complex), np.asarray(p, complex), st.counts)
-    return st
 
 
 def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "output", method: str = "auto"):
@@ -453,9 +427,9 @@ def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "o
         build = (lambda: start_set_by_class(fam, generic_parameters(ps, int(key[:8], 16)), class_keys(ps, classes),
                                             max_paths=max_paths))
     else:
-        seed = int(structure_key(start_set_key(ps), "monodromy", classes)[:8], 16) % 100_000   # the loops of before
-        key = structure_key(start_set_key(ps), "monodromy", "rebased", classes)               # a new file: rebased
-        build = (lambda: monodromy_start_set(ps, classes, seed=seed))
+        seed = int(structure_key(start_set_key(ps), "monodromy", classes)[:8], 16) % 100_000   # the loops of before,
+        key, build = structure_key(start_set_key(ps), "monodromy", "rebased", classes), (     # a new file (rebased)
+            lambda: monodromy_start_set(ps, classes, seed=seed))
     if start_set_path(key) is not None:
         return cached_start_set(key, len(ps.variables), build)
     if key not in _START_SETS:                  # no writable disk cache: keep it in memory, not rebuilt per call
