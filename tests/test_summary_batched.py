@@ -153,3 +153,19 @@ def test_the_line_screen_never_calls_close_points_apart():
         d = np.linalg.norm(x[:, None] - x[None], axis=-1)[~np.eye(len(x), dtype=bool)]
         if _apart(P, valid, thr)[0]:
             assert d.min() > thr[0]
+
+
+def test_newton_stops_at_the_rounding_floor_but_not_on_a_double_roots_linear_convergence():
+    from linkwork.homotopy.compiled import total_degree_homotopy
+    from linkwork.homotopy.newton import STALL, newton_compiled
+    from linkwork.homotopy.solve import _rounded
+    from linkwork.homotopy.system import PolySystem
+    assert _rounded(np.array([1e-15, 1e-12, 1e-12, 1e-9]), np.array([1.0, 2e-12, 5e-13, 1e-9])).tolist() == \
+        [True, False, True, False]                          # rounding; shrinking; floor; too large for a floor
+    E = np.array([[2], [1], [0]])
+    double = PolySystem(E, np.array([[1.0, -2.0, 1.0]]))    # (x − 1)²: steps halve, never stall
+    simple = PolySystem(E, np.array([[1.0, -3.0, 2.0]]))    # (x − 1)(x − 2)
+    for F, stops in ((double, False), (simple, True)):
+        hom = total_degree_homotopy(F, 1.0, np.ones(2))
+        X, step, stopped = newton_compiled(hom, np.array([[1.0, 1.3]], complex), np.zeros(1, np.int64), affine=True)
+        assert stopped.tolist() == [stops] and (step[0] <= STALL) == stops

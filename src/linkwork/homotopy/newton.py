@@ -7,6 +7,8 @@ system, homogenised, on the affine patch.  :func:`newton_compiled` runs, per poi
     affine (``affine=True``):       the patch row replaced by X₀ = 1, so that with X = (1, x) the step is
                                     x ← x − DF(x)⁻¹ F(x)     until ‖Δx‖ ≤ 1e-14 (1 + ‖x‖),
 
+or until a step below ``STALL`` (1e-10, relative) is no smaller than the one before (the rounding floor),
+
 at most ``iters`` steps, with the kernel's own evaluation and Gaussian elimination (a step that is not
 finite — an exactly singular H_X — is not taken, and the point stops there).  These are the rules of the
 NumPy loops they replace (:func:`~linkwork.homotopy.solve.end_points`, ``solve._newton``), which launched
@@ -55,6 +57,7 @@ def _newton_block_py(X, group, t, hd, ws, bufs, affine, iters, step, stopped, lo
     n1 = X.shape[1]
     for p in range(lo, hi):
         x = X[p]
+        step[p] = np.inf
         for _ in range(iters):
             _evaluate(x, t, group[p], hd, True, ws, H, HX, Ht)
             if affine:                                  # the patch row becomes ΔX₀ = 0
@@ -74,8 +77,8 @@ def _newton_block_py(X, group, t, hd, ws, bufs, affine, iters, step, stopped, lo
                 x[i] -= dX[i]
                 if i > 0 or not affine:
                     sc += x[i].real ** 2 + x[i].imag ** 2
-            step[p] = np.sqrt(nd) / (1.0 + np.sqrt(sc) if affine else np.sqrt(sc))
-            if step[p] <= 1e-14:
+            prev, step[p] = step[p], np.sqrt(nd) / (1.0 + np.sqrt(sc) if affine else np.sqrt(sc))
+            if step[p] <= 1e-14 or (step[p] >= prev and step[p] <= STALL):    # rounding, or its floor
                 stopped[p] = True
                 break
 
@@ -87,6 +90,11 @@ def _newton_kernel_py(X, group, tables, sfn, sflag, t, affine, iters, step, stop
         ws, bufs = _workspace(hd, X.shape[1]), _buffers(X.shape[1])
         _newton_block(X, group, t, hd, ws, bufs, affine, iters, step, stopped, 64 * b, min(64 * b + 64, len(X)))
 
+
+#: a step this small that did not shrink is the rounding floor of a conditioned point (a Stewart platform's
+#: ‖x‖ ~ 150 postures: steps of 1e-14 … 1e-12 for good, 8 % of the projective and 15 % of the affine
+#: refinements ran all 8 steps); a double root's linear convergence (steps halving) is not stopped by it
+STALL = 1e-10
 
 _prange = range
 _newton_block = _evaluate = _solve = _workspace = _buffers = _borrow = None

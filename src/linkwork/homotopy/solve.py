@@ -33,7 +33,7 @@ from .certify import alpha_test, group_degrees, inverse_norms
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .evaluation import system_degrees, system_eval, system_newton, use_homotopy
-from .newton import newton_compiled
+from .newton import STALL, newton_compiled
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
                       start_solutions, track_paths)
@@ -112,22 +112,28 @@ def square_up_coefficients(C, degrees, n: int, seed: int = 0) -> np.ndarray:
 
 def _newton(F: PolySystem, x, group, iters: int = 8):
     """At most ``iters`` Newton steps on F from x (N, n); a point stops once its step is at the rounding
-    level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖): one more step would not change it)."""
+    level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖): one more step would not change it) or its floor (:func:`_rounded`)."""
     fast = system_newton(F, x, group, iters)                # the compiled kernel (square systems)
     if fast is not None:
         return fast
     x = np.array(x, dtype=complex)
     g = None if group is None else np.asarray(group)
-    act = np.arange(len(x))
+    act, step = np.arange(len(x)), np.full(len(x), np.inf)
     for _ in range(iters):
         if not len(act):
             break
         f, J = system_eval(F, x[act], None if g is None else g[act])
         dx = batched_solve(J, f)
         x[act] = x[act] - dx
-        small = np.linalg.norm(dx, axis=1) <= 1e-14 * (1.0 + np.linalg.norm(x[act], axis=1))
-        act = act[~(small | ~np.isfinite(dx).all(1))]
+        prev, step[act] = step[act], np.linalg.norm(dx, axis=1) / (1.0 + np.linalg.norm(x[act], axis=1))
+        act = act[~(_rounded(step[act], prev) | ~np.isfinite(dx).all(1))]
     return x
+
+
+def _rounded(step, prev):
+    """Whether Newton's relative step is at the rounding level (≤ 1e-14) or at a conditioned point's floor
+    (≤ STALL and no smaller than the step before): the stopping rule of :mod:`linkwork.homotopy.newton`."""
+    return (step <= 1e-14) | ((step >= prev) & (step <= STALL))
 
 
 def _cluster(near):
@@ -167,7 +173,7 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     if evaluate is None:
         def evaluate(X, t, g):
             return homotopy_eval(Fsq, Fsq.degrees.astype(float), 1.0, patch, X, t, g)
-    act, step = np.arange(len(Xe)), np.zeros(len(Xe))
+    act, step = np.arange(len(Xe)), np.full(len(Xe), np.inf)
     if newton is not None and len(Xe):                  # Newton at t = 0, each point until its step is rounding
         Xe, step, stopped = newton(Xe, g[ci])
         act = np.flatnonzero(~stopped)
@@ -177,8 +183,8 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
         H, HX, _ = evaluate(Xe[act], np.zeros(len(act)), g[ci[act]])
         dX = batched_solve(HX, H)
         Xe[act] = Xe[act] - dX
-        step[act] = np.linalg.norm(dX, axis=1) / np.linalg.norm(Xe[act], axis=1)
-        act = act[~((step[act] <= 1e-14) | ~np.isfinite(dX).all(1))]
+        prev, step[act] = step[act], np.linalg.norm(dX, axis=1) / np.linalg.norm(Xe[act], axis=1)
+        act = act[~(_rounded(step[act], prev) | ~np.isfinite(dX).all(1))]
     by_endgame = np.zeros(len(Xe), bool)
     sing = _singular_ends(Fsq, evaluate, Xe, ci, act, status, g, opts) if endgame is not None else np.zeros(0, np.int64)
     if len(sing):
