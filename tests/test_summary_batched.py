@@ -157,10 +157,9 @@ def test_the_line_screen_never_calls_close_points_apart():
 
 def test_newton_stops_at_the_rounding_floor_but_not_on_a_double_roots_linear_convergence():
     from linkwork.homotopy.compiled import total_degree_homotopy
-    from linkwork.homotopy.newton import STALL, newton_compiled
-    from linkwork.homotopy.solve import _rounded
+    from linkwork.homotopy.newton import STALL, newton_compiled, rounded
     from linkwork.homotopy.system import PolySystem
-    assert _rounded(np.array([1e-15, 1e-12, 1e-12, 1e-9]), np.array([1.0, 2e-12, 5e-13, 1e-9])).tolist() == \
+    assert rounded(np.array([1e-15, 1e-12, 1e-12, 1e-9]), np.array([1.0, 2e-12, 5e-13, 1e-9])).tolist() == \
         [True, False, True, False]                          # rounding; shrinking; floor; too large for a floor
     E = np.array([[2], [1], [0]])
     double = PolySystem(E, np.array([[1.0, -2.0, 1.0]]))    # (x − 1)²: steps halve, never stall

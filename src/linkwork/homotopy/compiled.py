@@ -239,9 +239,10 @@ def track_compiled(hom: AtomHomotopy, X, group, *, tol: float = 1e-8, corrector_
     (N,)) to t = ``t_end``, path i in group ``group[i]``: (X, t, status, steps, rejected) as
     :func:`~linkwork.homotopy.tracker.track` returns them (the same rules and defaults), computed by the
     compiled kernel in parallel over paths.  ``corrector``: when the corrections stop (``"strict"`` or
-    ``"estimate"`` above t = ESTIMATE_UNTIL: :func:`~linkwork.homotopy.tracker.track`).  ``generated``: the structure's straight-line evaluation
-    (True), the table-driven one (False) or, None, the straight-line one for batches large enough
-    (:func:`~linkwork.homotopy.straight_line.worth_generating`) — the same sums either way."""
+    ``"estimate"`` above t = ESTIMATE_UNTIL: :func:`~linkwork.homotopy.tracker.track`).  ``generated``: the
+    structure's straight-line evaluation (True), the table-driven one (False) or, None, the straight-line
+    one for batches large enough (:func:`~linkwork.homotopy.straight_line.worth_generating`) — the same
+    sums either way."""
     X, group = hom.points(X, group, "track_compiled")
     N = len(X)
     fopt = np.array([tol, max_correction, first_step, max_step, min_step, endgame_t, infinity_tol, step_error,

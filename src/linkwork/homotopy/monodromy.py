@@ -134,8 +134,9 @@ def _new_classes(keys_known, keys, tol):
 
 def _carry(family, sols, p_from, p_to, seed):
     """The distinct finite end points over p_to of the paths from ``sols`` over p_from, and how many
-    paths failed (or were lost to a merge).  The strict corrector (tracker eq. (2) is for solves from a start
-    set: with it, a general 6R's loops stopped at 31 of its 32 solutions)."""
+    paths failed (or were lost to a merge).  The strict corrector: tracker eq. (2) is for solves from a start
+    set (with it, one seed's loops over a random 6R's closure stopped at 31 of its 32 solutions — as
+    another seed's did with the strict rule: stopping is evidence, not proof)."""
     if not len(sols):
         return sols, 0
     [r] = track_parameters(family, StartSet(sols, p_from, np.zeros(3, np.int64)), p_to[None], seed=seed,

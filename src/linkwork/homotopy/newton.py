@@ -32,7 +32,7 @@ import numpy as np
 
 from . import compiled
 
-__all__ = ["newton_compiled"]
+__all__ = ["newton_compiled", "rounded", "STALL"]
 
 
 def newton_compiled(hom, X, group, *, t: float = 0.0, affine: bool = False, iters: int = 8,
@@ -78,7 +78,7 @@ def _newton_block_py(X, group, t, hd, ws, bufs, affine, iters, step, stopped, lo
                 if i > 0 or not affine:
                     sc += x[i].real ** 2 + x[i].imag ** 2
             prev, step[p] = step[p], np.sqrt(nd) / (1.0 + np.sqrt(sc) if affine else np.sqrt(sc))
-            if step[p] <= 1e-14 or (step[p] >= prev and step[p] <= STALL):    # rounding, or its floor
+            if _rounded(step[p], prev):
                 stopped[p] = True
                 break
 
@@ -96,15 +96,27 @@ def _newton_kernel_py(X, group, tables, sfn, sflag, t, affine, iters, step, stop
 #: refinements ran all 8 steps); a double root's linear convergence (steps halving) is not stopped by it
 STALL = 1e-10
 
+
+def rounded(step, prev):
+    """Whether Newton's relative step is at the rounding level (≤ 1e-14: one more would not change the point)
+    or at a conditioned point's floor (≤ STALL and no smaller than the step ``prev`` before) — the stopping
+    rule of the kernel and of the NumPy loops (``solve._newton``, ``solve.end_points``); scalars or arrays.
+
+    >>> rounded(np.array([1e-15, 1e-12, 1e-12, 1e-9]), np.array([1.0, 2e-12, 5e-13, 1e-9])).tolist()
+    [True, False, True, False]
+    """
+    return (step <= 1e-14) | ((step >= prev) & (step <= STALL))
+
+
 _prange = range
-_newton_block = _evaluate = _solve = _workspace = _buffers = _borrow = None
+_newton_block = _evaluate = _solve = _workspace = _buffers = _borrow = _rounded = None
 _KERNEL: list = []
 _LOCK = threading.Lock()
 
 
 def _kernel():
     """The Newton kernel, compiled on first use (or loaded from Numba's on-disk cache)."""
-    global _prange, _newton_block, _evaluate, _solve, _workspace, _buffers, _borrow
+    global _prange, _newton_block, _evaluate, _solve, _workspace, _buffers, _borrow, _rounded
     if not _KERNEL:
         with _LOCK:
             if not _KERNEL:
@@ -114,6 +126,7 @@ def _kernel():
                 import numba
                 opts = dict(cache=True, nogil=True, boundscheck=False, error_model="numpy")
                 _prange = numba.prange
+                _rounded = numba.njit(inline="always", **opts)(rounded)
                 _newton_block = numba.njit(**opts)(_newton_block_py)
                 _KERNEL.append(numba.njit(parallel=True, **opts)(_newton_kernel_py))
     return _KERNEL[0]

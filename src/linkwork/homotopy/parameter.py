@@ -193,7 +193,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     conditioned, and starting at the total-degree homotopy's 0.05 spent 5 of its ≈ 6.4 steps growing
     the step (Stewart–Gough, 300 instances: 6.8 → 4.9 step attempts per path, all complete, no retry).
     The corrections stop on their a-posteriori bound (``corrector="estimate"``, eq. (2) of
-    :mod:`~linkwork.homotopy.tracker`: Stewart–Gough 26.7 → 21.4 evaluations per path); a retry of an
+    :mod:`~linkwork.homotopy.tracker`, above t = 0.1: Stewart–Gough 26.7 → 22.8 evaluations per path); a retry of an
     instance takes :data:`RETRY_STEPS` with its new γ — smaller steps and the strict rule.  With
     ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))

@@ -33,7 +33,7 @@ from .certify import alpha_test, group_degrees, inverse_norms
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .evaluation import system_degrees, system_eval, system_newton, use_homotopy
-from .newton import STALL, newton_compiled
+from .newton import newton_compiled, rounded
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
                       start_solutions, track_paths)
@@ -112,7 +112,7 @@ def square_up_coefficients(C, degrees, n: int, seed: int = 0) -> np.ndarray:
 
 def _newton(F: PolySystem, x, group, iters: int = 8):
     """At most ``iters`` Newton steps on F from x (N, n); a point stops once its step is at the rounding
-    level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖): one more step would not change it) or its floor (:func:`_rounded`)."""
+    level (‖Δx‖ ≤ 1e-14 (1 + ‖x‖): one more step would not change it) or its floor (:func:`~.newton.rounded`)."""
     fast = system_newton(F, x, group, iters)                # the compiled kernel (square systems)
     if fast is not None:
         return fast
@@ -126,14 +126,9 @@ def _newton(F: PolySystem, x, group, iters: int = 8):
         dx = batched_solve(J, f)
         x[act] = x[act] - dx
         prev, step[act] = step[act], np.linalg.norm(dx, axis=1) / (1.0 + np.linalg.norm(x[act], axis=1))
-        act = act[~(_rounded(step[act], prev) | ~np.isfinite(dx).all(1))]
+        act = act[~(rounded(step[act], prev) | ~np.isfinite(dx).all(1))]
     return x
 
-
-def _rounded(step, prev):
-    """Whether Newton's relative step is at the rounding level (≤ 1e-14) or at a conditioned point's floor
-    (≤ STALL and no smaller than the step before): the stopping rule of :mod:`linkwork.homotopy.newton`."""
-    return (step <= 1e-14) | ((step >= prev) & (step <= STALL))
 
 
 def _cluster(near):
@@ -184,7 +179,7 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
         dX = batched_solve(HX, H)
         Xe[act] = Xe[act] - dX
         prev, step[act] = step[act], np.linalg.norm(dX, axis=1) / np.linalg.norm(Xe[act], axis=1)
-        act = act[~(_rounded(step[act], prev) | ~np.isfinite(dX).all(1))]
+        act = act[~(rounded(step[act], prev) | ~np.isfinite(dX).all(1))]
     by_endgame = np.zeros(len(Xe), bool)
     sing = _singular_ends(Fsq, evaluate, Xe, ci, act, status, g, opts) if endgame is not None else np.zeros(0, np.int64)
     if len(sing):
@@ -356,10 +351,10 @@ def summarise_paths(Fsq: PolySystem, Ffull: PolySystem, X, status, patch, opts, 
 
 
 def _merge_sets(xf, gf, B: int, merge_tol: float):
-    """(solutions (M, n), their sets (M,), multiplicities (M,), their rows of xf (M,)): each set's end points xf (rows of set gf,
-    ascending) merged by :func:`_cluster` — batched: a set whose points the line screen (:func:`_apart`)
-    shows apart (the usual case) keeps them; only the others get a distance table, and are clustered if it
-    has a near pair."""
+    """(solutions (M, n), their sets (M,), multiplicities (M,), their rows of xf (M,)): each set's end
+    points xf (rows of set gf, ascending) merged by :func:`_cluster` — batched: a set whose points the line
+    screen (:func:`_apart`) shows apart (the usual case) keeps them; only the others get a distance table,
+    and are clustered if it has a near pair."""
     keep, mult = np.ones(len(xf), bool), np.ones(len(xf), np.int64)
     if not len(xf):
         return xf, gf, mult, np.zeros(0, np.int64)
@@ -420,7 +415,7 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
     fin = ended & (full <= bound)                               # ... and of F itself
     sols, sg, mult, kept = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
-    values = (f[fin][kept], J[fin][kept]) if len(fe) and J is not None else None     # at sols: one evaluation
+    values = (f[fin][kept], J[fin][kept]) if len(fe) else None                      # at sols: one evaluation
     singular = projective_singular(Fsq, sols, opts["singular_tol"], sg, values)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
     sols, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, singular, values)

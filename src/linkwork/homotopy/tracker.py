@@ -36,8 +36,9 @@ and a rejected step is at least halved.  With ``corrector="estimate"`` a later c
 the a-posteriori bound on the error left by an iteration that contracts by θ (Deuflhard, *Newton Methods
 for Nonlinear Problems*, 2004, §1.2): on the usual step (‖ΔX₁‖ ~ 10⁻³, ‖ΔX₂‖ ~ 10⁻⁶) one correction
 fewer — on steps that end above t = ``ESTIMATE_UNTIL`` (0.1) only: nearer the end, where paths end
-singular or at infinity, the rule is strict (with (2) to t = 0 one of the PUMA's 8 solutions was lost).  The parameter homotopy from a cached start set uses it; the start-set builders (total degree,
-monodromy) and retries keep "strict", whose end points are more accurate, at one correction more.  Status per path: REACHED (t = 0); INFINITY (t below
+singular or at infinity, the rule is strict (with (2) to t = 0 one PUMA target lost one of its 8
+solutions).  The parameter homotopy from a cached start set uses it; the start-set builders (total
+degree, monodromy), retries and endgames keep "strict".  Status per path: REACHED (t = 0); INFINITY (t below
 ``endgame_t`` with |X₀| < ``infinity_tol`` ‖X‖); ENDGAME (h fell below ``min_step`` once t <
 ``endgame_t``: the usual sign of a singular end point, left to the caller's Newton step); FAILED (h below
 ``min_step`` earlier, or ``max_steps`` steps).
@@ -277,7 +278,8 @@ def track(evaluate, X, group, *, tol: float = 1e-8, corrector_iters: int = 3, ma
     """The predictor–corrector loop of :func:`track_paths` for any homotopy: ``evaluate(X, t, group)`` →
     (H, H_X, H_t) at projective points X (N, n + 1), X₀ its first column; paths from t = ``t_start``
     (scalar or (N,)) to ``t_end``; ``corrector`` "strict" (a correction ≤ tol ‖X‖ ends them) or "estimate"
-    (also a later one whose bound (2) is: :func:`remaining_error`).  Returns (X, t, status, steps, rejected), arrays over the paths."""
+    (also a later one whose bound (2) is, on steps ending above ESTIMATE_UNTIL: :func:`remaining_error`).
+    Returns (X, t, status, steps, rejected), arrays over the paths."""
     estimate = corrector_rule(corrector) == 1
     X = np.array(X, dtype=complex)
     N = len(X)
