@@ -113,6 +113,46 @@ def test_unstable_monodromy_and_bad_seeds_are_errors():
         seed_point(bad, np.array([0.5 + 0j]), np.array([1.0 + 0j]))
 
 
+def test_loops_that_lose_paths_are_not_evidence_of_a_complete_count(monkeypatch):
+    """A loop whose edges lost paths is no permutation of the known set: it must neither count towards
+    stability nor be called clean — with every loop losing its last path, the count never stabilises
+    (before, such loops counted as quiet ones, and a 6R closure "stabilised" at 30 of its 32)."""
+    import linkwork.homotopy.monodromy as mono
+    fam, p = dense_family(2, 2, seed=7)
+    x0, p0 = seed_point(fam, np.array([0.1 + 0.3j, 0.4 - 0.2j]), p)
+    good = monodromy_solve(fam, x0, p0, seed=3)
+    assert good.stable and len(good.solutions) == 4 and good.clean >= 10 and "clean" in repr(good)
+    carry = mono._carry
+
+    def lossy(family, sols, a, b, seed, tries=3):
+        out, lost = carry(family, sols, a, b, seed, tries)
+        return (out[:-1], lost + 1) if len(out) > 1 else (out, lost)
+
+    monkeypatch.setattr(mono, "_carry", lossy)
+    res = monodromy_solve(fam, x0, p0, seed=3, max_loops=25)
+    assert not res.stable and res.loops == 25 and res.clean < 10          # clean: only while 1 was known
+    with pytest.raises(ConvergenceError, match="did not stabilise"):
+        start_set_by_monodromy(fam, x0, p0, seed=3, max_loops=25)
+
+
+def test_a_target_angle_a_whole_turn_away_is_the_same_system_and_gives_the_same_solutions():
+    from linkwork.homotopy.parameter import nearest_turns
+    from linkwork.loops.polynomial import cached_polynomial_system, parameter_family, start_set
+    from linkwork.mechanisms.parallel import four_bar
+    ps = cached_polynomial_system(four_bar(4.0, 1.0, 3.0, 3.5).compile())
+    fam = parameter_family(ps)
+    ang = np.asarray(fam.atoms[2], bool)
+    assert ang.any()
+    st = start_set(ps)
+    P = np.array([[0.7 + 0j] * fam.n_params])
+    far = P + 2 * np.pi * np.where(ang, 3, 0)                       # three turns on, lengths unchanged
+    near = nearest_turns(fam, st.p_generic, far)
+    assert np.all(np.abs((near - st.p_generic).real[:, ang]) <= np.pi + 1e-12)
+    assert np.allclose(fam.coefficients(near), fam.coefficients(far), atol=1e-12)
+    [a], [b] = track_parameters(fam, st, P), track_parameters(fam, st, far)
+    assert a.complete and b.complete and _same_sets(a.solutions, b.solutions, 1e-9)
+
+
 def test_poly_system_helper_is_consistent():
     fam, p = dense_family(2, 2, seed=11)
     F = fam.system(p[None])

@@ -152,8 +152,8 @@ def test_modes_mobility_singularity(four_bar):
 def test_monodromy_result_repr():
     from linkwork.homotopy.monodromy import MonodromyResult
     res = MonodromyResult(np.zeros((16, 6), complex), np.zeros(3), loops=9, paths=300, failed=0, stable=True,
-                          fresh_checked=2, history=(4, 12, 16))
-    assert one_line(repr(res)) == "MonodromyResult(16 solutions in 6 unknowns, 9 loops, 300 paths, 0 failed, stable)"
+                          fresh_checked=2, history=(4, 12, 16), clean=9)
+    assert one_line(repr(res)) == "MonodromyResult(16 solutions in 6 unknowns, 9 loops, 300 paths, 9 clean, 0 failed, stable)"
 
 
 def test_ik_solution_repr():

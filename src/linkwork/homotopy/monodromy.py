@@ -18,14 +18,19 @@ two x-y-z angle triples of one rotation, or a universal joint turned over, are o
 sound when the equivalence comes from the family itself (the classes are carried along every path, as
 the keys are functions of the solution), which is what a coordinate double or a joint flip is.
 
-**Stopping, and the evidence.** The loops stop when ``stable_loops`` (10) consecutive loops add no new
-class (HomotopyContinuation.jl's criterion, whose default ``max_loops_no_progress`` is 5; with 5, a test
-here stopped at 8 of a dense system's 9 solutions when the loop points were near p₀), or at ``target`` classes
-if the caller knows the count.  Then ``fresh`` further random points of V (new Gauss–Newton seeds, which
-fall on any component of V) are carried to p₀, and each must land on a known class: a check that V has
-no second component the loops could not reach; a new class found this way restarts the loops.  Both are
-evidence, not proof (no trace test in this version); :class:`MonodromyResult` records the loops, the
-paths tracked, the failed paths and whether the count stabilised.
+**Stopping, and the evidence.** The loops stop when ``stable_loops`` (10) consecutive *clean* loops add no
+new class (HomotopyContinuation.jl's criterion, whose default ``max_loops_no_progress`` is 5; with 5, a test
+here stopped at 8 of a dense system's 9 solutions when the loop points were near p₀), or at ``target``
+classes if the caller knows the count.  A loop is clean when every known solution's path came back: it
+then permutes the known set, and a set that is not the whole fibre is left invariant only by the
+permutations of a subgroup — a loop that lost paths says nothing, and neither counts nor resets (before
+this rule, a random 6R arm's loops, whose edges lost 27 to 30 of 30 paths, "stabilised" at 30 of 32).
+Then ``fresh`` further random points of V (new Gauss–Newton seeds, which fall on any component of V) are
+carried to p₀, and each must land on a known class (a fresh path that fails checks nothing; after 3 ×
+``fresh`` tries the count is not stable): a check that V has no second component the loops could not
+reach; a new class found this way restarts the loops.  Both are evidence, not proof (no trace test in this
+version); :class:`MonodromyResult` records the loops, the clean ones, the paths tracked, the failed paths
+and whether the count stabilised.
 
 >>> E = np.array([[2, 0], [0, 2], [1, 1], [0, 0], [1, 0]])            # x² + y² − p₀, x y − p₁
 >>> def coeffs(P):
@@ -47,7 +52,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import ConvergenceError, InputError
-from .parameter import ParameterFamily, StartSet, track_parameters, wide_gamma
+from .parameter import RETRY_STEPS, ParameterFamily, StartSet, track_parameters, wide_gamma
 from .system import PolySystem
 
 __all__ = ["MonodromyResult", "seed_point", "monodromy_solve", "start_set_by_monodromy"]
@@ -58,7 +63,7 @@ class MonodromyResult:
     """``solutions`` (N, n) over ``p`` (k,) (one per class), ``loops`` run, ``paths`` tracked in all,
     ``failed`` paths (ended nowhere usable), ``stable`` (the stopping criterion was met, not the loop
     limit), ``fresh_checked`` fresh points of V carried to p that all landed on known classes, and
-    ``history``: the number of classes after each loop."""
+    ``history``: the number of classes after each loop, ``clean`` loops (every path arrived)."""
 
     solutions: np.ndarray
     p: np.ndarray
@@ -68,12 +73,13 @@ class MonodromyResult:
     stable: bool
     fresh_checked: int
     history: tuple
+    clean: int = 0
 
     def __repr__(self) -> str:
-        """One line: ``MonodromyResult(16 solutions in 6 unknowns, 9 loops, 300 paths, 0 failed, stable)``."""
+        """One line: ``MonodromyResult(16 solutions in 6 unknowns, 9 loops, 300 paths, 9 clean, 0 failed, stable)``."""
         k, n = np.shape(self.solutions)[0], np.shape(self.solutions)[-1]
         return (f"MonodromyResult({k} solutions in {n} unknowns, {self.loops} loops, {self.paths} paths, "
-                f"{self.failed} failed, {'stable' if self.stable else 'not stable'})")
+                f"{self.clean} clean, {self.failed} failed, {'stable' if self.stable else 'not stable'})")
 
 
 def _fp(family: ParameterFamily, x, p, p_scale):
@@ -132,16 +138,24 @@ def _new_classes(keys_known, keys, tol):
     return out
 
 
-def _carry(family, sols, p_from, p_to, seed):
+def _carry(family, sols, p_from, p_to, seed, tries: int = 3):
     """The distinct finite end points over p_to of the paths from ``sols`` over p_from, and how many
-    paths failed (or were lost to a merge).  The strict corrector: tracker eq. (2) is for solves from a start
-    set (with it, one seed's loops over a random 6R's closure stopped at 31 of its 32 solutions — as
-    another seed's did with the strict rule: stopping is evidence, not proof)."""
+    paths failed (or were lost to a merge) — the edge tracked again along another arc (another γ, the
+    retries' careful steps) while paths were lost, up to ``tries`` runs, keeping the run that lost fewest
+    (one run's paths: a permutation only if none was lost).  The strict corrector: tracker eq. (2) is for
+    solves from a start set."""
     if not len(sols):
         return sols, 0
-    [r] = track_parameters(family, StartSet(sols, p_from, np.zeros(3, np.int64)), p_to[None], seed=seed,
-                           gamma=wide_gamma(seed), corrector="strict")
-    return r.solutions, len(sols) - len(r.solutions)
+    best, lost = sols[:0], len(sols) + 1
+    for k in range(tries):
+        steps = RETRY_STEPS if k else dict(corrector="strict")
+        [r] = track_parameters(family, StartSet(sols, p_from, np.zeros(3, np.int64)), p_to[None],
+                               seed=seed + 7919 * k, gamma=wide_gamma(seed + 7919 * k), **steps)
+        if len(sols) - len(r.solutions) < lost:
+            best, lost = r.solutions, len(sols) - len(r.solutions)
+        if not lost:
+            break
+    return best, lost
 
 
 def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Callable[[int], np.ndarray] | None = None,
@@ -183,21 +197,23 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
             sols, keys = np.concatenate([sols, points[new]]), np.concatenate([keys, kp[new]])
         return len(new)
 
-    loops = paths = failed = checked = quiet = 0
+    loops = paths = failed = checked = quiet = clean = 0
     history: list[int] = []
     stable, n_fresh = False, 0
     while loops < max_loops:
         if target is not None and len(sols) >= target or quiet >= stable_loops:
-            if n_fresh >= fresh:
+            if checked >= fresh:
                 stable = True
+                break
+            if n_fresh >= 3 * fresh:                    # the fresh points' paths keep failing: not stable
                 break
             xf, pf = fresh_points(n_fresh)
             n_fresh += 1
             xe, lost = _carry(family, np.atleast_2d(xf), pf, p0, seed + 7 * n_fresh + 100_003)
             paths, failed = paths + 1, failed + lost
             if absorb(xe):
-                quiet, n_fresh = 0, 0
-            else:
+                quiet = checked = n_fresh = 0
+            elif not lost:                              # a path that failed checked nothing
                 checked += 1
             continue
         p1, p2 = rand(2 * loops), rand(2 * loops + 1)
@@ -207,9 +223,13 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
             paths, lost_total = paths + len(cur) + lost, lost_total + lost
         failed += lost_total
         loops += 1
-        quiet = 0 if absorb(cur) else quiet + 1
+        clean += lost_total == 0
+        if absorb(cur):
+            quiet = 0
+        elif lost_total == 0:                           # only a loop that carried every known solution
+            quiet += 1                                  # back (a permutation of them) is evidence
         history.append(len(sols))
-    return MonodromyResult(sols, p0, loops, paths, failed, stable, checked, tuple(history))
+    return MonodromyResult(sols, p0, loops, paths, failed, stable, checked, tuple(history), clean)
 
 
 def start_set_by_monodromy(family: ParameterFamily, x0, p0, **options) -> StartSet:

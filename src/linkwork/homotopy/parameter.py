@@ -16,9 +16,9 @@ p_g the segment misses it for t ∈ (0, 1] and every isolated solution of F(x; p
 different path between the same end points.  Wide arcs cost more and can fail — γ near −1 swings p(s) far
 out (s → ∞ as γ → −1 at t = ½): on the Stewart–Gough platform random γ on the whole circle took 1.0–2.8×
 the steps of γ = 1, and for the general 6R family (angles among its parameters: cos and sin of a far
-complex angle overflow) whole retries failed — but monodromy needs their variety, so its edges take γ on
-the whole circle (:func:`wide_gamma`; with arcs within ±45° its loops found 39 of the 40 Stewart postures
-before stopping, 35 loops; 40 in 21 loops with the whole circle).
+complex angle overflow) whole edges failed.  Monodromy's edges take arcs within ±135° (:func:`wide_gamma`),
+and every homotopy here moves the target's angles by whole turns to within π of the start's
+(:func:`nearest_turns`: the same systems, a shorter segment).
 N paths instead of the total degree Π d_i (3-RPR: 6 instead of 256).  Tracking is projective (the
 degrees d of the generic system), with the predictor–corrector of :func:`~linkwork.homotopy.tracker.track`;
 H_t = F^h(X; ∂C/∂t), ∂C/∂t = (central difference of C along dp/dt) — only the predictor uses it.
@@ -65,7 +65,7 @@ from .tracker import projective_starts, projective_terms, random_patch, track
 
 __all__ = ["ParameterFamily", "StartSet", "build_start_set", "track_parameters", "rebased", "structure_key",
            "start_set_path", "save_start_set", "load_start_set", "cached_start_set", "START_SET_VERSION",
-           "segment_gamma", "wide_gamma"]
+           "segment_gamma", "wide_gamma", "nearest_turns", "WIDE_ARC"]
 
 #: bump when the start-set file's layout or its construction changes (old files then do not match); 2: the
 #: tracker's step rules changed (sets built by older trackers could be incomplete: a 6R set held 10 of 32)
@@ -160,7 +160,7 @@ RETRY_STEPS = dict(first_step=0.05, max_step=0.5, corrector="strict")
 def segment_gamma(seed: int) -> complex:
     """γ of the parameter segment's arc: 1 (the straight segment) for seed 0, else e^{iθ}, θ uniform in
     [−π/4, π/4] (seeded): another path between the same end points, for a retry.  (Monodromy edges take
-    γ on the whole circle: :func:`wide_gamma`.)
+    wider arcs: :func:`wide_gamma`.)
 
     >>> segment_gamma(0), round(abs(segment_gamma(3)), 12), bool(abs(np.angle(segment_gamma(3))) <= np.pi / 4)
     (1.0, 1.0, True)
@@ -170,13 +170,41 @@ def segment_gamma(seed: int) -> complex:
     return complex(np.exp(1j * (np.random.default_rng(seed + 104729).random() - 0.5) * np.pi / 2))
 
 
-def wide_gamma(seed: int) -> complex:
-    """γ = e^{iθ}, θ uniform on [0, 2π) (seeded): the monodromy edges' arcs, whose variety the loops need.
+#: the monodromy edges' arcs: γ = e^{iθ}, |θ| ≤ WIDE_ARC — wide for the loops' variety, short of the
+#: half turn where s(t) runs off to ∞ (max |s| = 1 at |θ| ≤ π/2, ≈ 1.5 at 3π/4, 2.7 at 0.88π)
+WIDE_ARC = 0.75 * np.pi
 
-    >>> round(abs(wide_gamma(5)), 12)
-    1.0
+
+def wide_gamma(seed: int) -> complex:
+    """γ = e^{iθ}, θ uniform on [−WIDE_ARC, WIDE_ARC] (seeded): the monodromy edges' arcs.  On the
+    whole circle (before), a γ near −1 took p(s) out to 2–3 × the segment's length, and for the general
+    6R family's angles (cos, sin of p(s)) to coefficients of e^{10}: 27 to 30 of 30 paths of an edge ran
+    to ‖x‖ ~ 10⁴ and failed.
+
+    >>> g = wide_gamma(5)
+    >>> round(abs(g), 12), bool(abs(np.angle(g)) <= WIDE_ARC)
+    (1.0, True)
     """
-    return complex(np.exp(2j * np.pi * np.random.default_rng(seed + 104729).random()))
+    u = np.random.default_rng(seed + 104729).random()
+    return complex(np.exp(1j * WIDE_ARC * (2.0 * u - 1.0)))
+
+
+def nearest_turns(family: ParameterFamily, p_from, P) -> np.ndarray:
+    """P (B, k) with each angle parameter moved by whole turns to within π of p_from's (in its real
+    part): the same systems (an angle enters by its cos and sin, :class:`~.compiled.AtomForm`), and the
+    segment between them no longer than it need be — a generic point's angles are anywhere in [0, 2π),
+    the user's in (−π, π].  P unchanged for a family without atoms (no angles known).
+
+    >>> fam = ParameterFamily(np.zeros((1, 1), np.int64), None, 2, (None, None, np.array([False, True])))
+    >>> nearest_turns(fam, np.array([0.0, 6.0]), np.array([[7.0, 0.5 + 1j]])).round(6).tolist()
+    [[(7+0j), (6.783185+1j)]]
+    """
+    P = np.array(P, dtype=complex)
+    if family.atoms is None:
+        return P
+    ang = np.asarray(family.atoms[2], bool)
+    turns = np.round((P.real - np.asarray(p_from).real) / (2 * np.pi)) * ang
+    return P - 2 * np.pi * turns
 
 
 def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: int = 0, tol: float = 1e-8,
@@ -214,6 +242,7 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     Csq = squared(Cu)
     w = np.abs(Csq).max(-1, keepdims=True)
     w = np.where(w > 0, w, 1.0)
+    Pu = nearest_turns(family, pg, Pu)                              # the same systems, a shorter way
     B, S = len(Pu), len(start.solutions)
     patch = random_patch(n + 1, seed)
     gamma = segment_gamma(seed) if gamma is None else complex(gamma)

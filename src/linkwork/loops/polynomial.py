@@ -385,11 +385,14 @@ def _seed(ps: PolynomialSystem, fam, rng, key_seed: int):
 
 def loop_parameters(ps: PolynomialSystem, seed: int) -> np.ndarray:
     """A random complex parameter point for a monodromy loop, spread wide so that loops wind around
-    many branch points: lengths L z, angles z (z complex standard normal; seeded)."""
+    many branch points: lengths L z (z complex standard normal), angles 2π u + ¼ i v (u uniform, v
+    normal; seeded) — near the real turns, where an angle's cos and sin are of order 1 (with angles z,
+    a random 6R arm's target orientation had entries ~ cosh 2 cubed, and its loops lost 10 % of their paths)."""
     rng = np.random.default_rng(seed)
     k = len(ps.parameters)
     z = rng.standard_normal(k) + 1j * rng.standard_normal(k)
-    return np.where(_is_angle(ps), z, ps.loop_model.scale * z)
+    ang = 2 * np.pi * rng.random(k) + 0.25j * rng.standard_normal(k)
+    return np.where(_is_angle(ps), ang, ps.loop_model.scale * z)
 
 
 def monodromy_start_set(ps: PolynomialSystem, classes: str = "output", *, seed: int = 0, stable_loops: int = 10):
@@ -428,7 +431,7 @@ def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "o
                                             max_paths=max_paths))
     else:
         seed = int(structure_key(start_set_key(ps), "monodromy", classes)[:8], 16) % 100_000   # the loops of before,
-        key, build = structure_key(start_set_key(ps), "monodromy", "rebased", classes), (     # a new file (rebased)
+        key, build = structure_key(start_set_key(ps), "monodromy", "rebased", "clean-loops", classes), (  # new files
             lambda: monodromy_start_set(ps, classes, seed=seed))
     if start_set_path(key) is not None:
         return cached_start_set(key, len(ps.variables), build)
