@@ -125,8 +125,8 @@ def test_loops_that_lose_paths_are_not_evidence_of_a_complete_count(monkeypatch)
     carry = mono._carry
 
     def lossy(family, sols, a, b, seed, tries=3):
-        out, lost = carry(family, sols, a, b, seed, tries)
-        return (out[:-1], lost + 1) if len(out) > 1 else (out, lost)
+        out, lost, tracked = carry(family, sols, a, b, seed, tries)
+        return (out[:-1], lost + 1, tracked) if len(out) > 1 else (out, lost, tracked)
 
     monkeypatch.setattr(mono, "_carry", lossy)
     res = monodromy_solve(fam, x0, p0, seed=3, max_loops=25)

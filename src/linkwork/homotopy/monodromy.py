@@ -139,13 +139,13 @@ def _new_classes(keys_known, keys, tol):
 
 
 def _carry(family, sols, p_from, p_to, seed, tries: int = 3):
-    """The distinct finite end points over p_to of the paths from ``sols`` over p_from, and how many
-    paths failed (or were lost to a merge) — the edge tracked again along another arc (another γ, the
+    """The distinct finite end points over p_to of the paths from ``sols`` over p_from, how many paths
+    failed (or were lost to a merge) and how many were tracked in all — the edge tracked again along another arc (another γ, the
     retries' careful steps) while paths were lost, up to ``tries`` runs, keeping the run that lost fewest
     (one run's paths: a permutation only if none was lost).  The strict corrector: tracker eq. (2) is for
     solves from a start set."""
     if not len(sols):
-        return sols, 0
+        return sols, 0, 0
     best, lost = sols[:0], len(sols) + 1
     for k in range(tries):
         steps = RETRY_STEPS if k else dict(corrector="strict")
@@ -155,7 +155,7 @@ def _carry(family, sols, p_from, p_to, seed, tries: int = 3):
             best, lost = r.solutions, len(sols) - len(r.solutions)
         if not lost:
             break
-    return best, lost
+    return best, lost, (k + 1) * len(sols)
 
 
 def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Callable[[int], np.ndarray] | None = None,
@@ -209,8 +209,8 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
                 break
             xf, pf = fresh_points(n_fresh)
             n_fresh += 1
-            xe, lost = _carry(family, np.atleast_2d(xf), pf, p0, seed + 7 * n_fresh + 100_003)
-            paths, failed = paths + 1, failed + lost
+            xe, lost, tracked = _carry(family, np.atleast_2d(xf), pf, p0, seed + 7 * n_fresh + 100_003)
+            paths, failed = paths + tracked, failed + lost
             if absorb(xe):
                 quiet = checked = n_fresh = 0
             elif not lost:                              # a path that failed checked nothing
@@ -219,8 +219,8 @@ def monodromy_solve(family: ParameterFamily, x0, p0, *, random_parameters: Calla
         p1, p2 = rand(2 * loops), rand(2 * loops + 1)
         cur, lost_total = sols, 0
         for k, (a, b) in enumerate(((p0, p1), (p1, p2), (p2, p0))):
-            cur, lost = _carry(family, cur, a, b, seed + 3 * loops + k + 1)
-            paths, lost_total = paths + len(cur) + lost, lost_total + lost
+            cur, lost, tracked = _carry(family, cur, a, b, seed + 3 * loops + k + 1)
+            paths, lost_total = paths + tracked, lost_total + lost
         failed += lost_total
         loops += 1
         clean += lost_total == 0
