@@ -61,6 +61,7 @@ def test_the_change_point_four_bar_folds_once_exactly():
     ps = polynomial_system(four_bar(4.0, 2.0, 3.0, 3.0).compile())
     r, q = homotopy_solve(ps, {"theta2": np.pi})
     assert r.counts["finite"] == 1 and r.multiplicity.tolist() == [2] and r.counts["singular"] == 1
+    assert r.counts["certified_all"] == 0 and r.counts["path_jumps"] == 0 and r.complete     # F rounds to 1e-32 there
     th4 = q[0, list(ps.loop_model.q_names).index("theta4")]
     assert abs(np.sin(th4)) < 1e-10 and np.cos(th4) < 0                             # θ4 = π
     r2, q2 = homotopy_solve(ps, {"theta2": np.pi - 1e-3})                # beside it: two regular assemblies

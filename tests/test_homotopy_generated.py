@@ -206,7 +206,8 @@ def test_ratio_below_equals_the_svd_ratio_test():
 def test_large_regular_postures_are_not_sent_to_the_endgame(monkeypatch):
     # on 200 Stewart instances H_X on the patch is ill-conditioned at a few large regular postures
     # (‖x‖ ~ 10²); Newton at t = 0 stops at their rounding floor (newton.STALL), and where it would not,
-    # the intrinsic projective test clears them: no path is re-tracked by the endgame
+    # the intrinsic projective test clears them: no path is re-tracked by the endgame (and the summary asks
+    # the projective test only about solutions the α-test did not certify)
     from linkwork.homotopy import parameter as hp
     from linkwork.homotopy import solve as hs
     fam, st, _ = family("SG-SS")
@@ -228,7 +229,8 @@ def test_large_regular_postures_are_not_sent_to_the_endgame(monkeypatch):
     monkeypatch.setattr(hp, "endgame_runner", runner_spy)
     results = hp.track_parameters(fam, st, stewart_lengths(200, np.random.default_rng(1)))
     assert all(r.complete and r.counts["finite"] == 40 and not r.singular.any() for r in results)
-    assert asked[-1] == 200 * 40 and all(1 <= a < asked[-1] for a in asked[:-1]) and sum(calls) == 0  # the summary last
+    assert all(r.counts["certified_all"] == 40 for r in results) and sum(calls) == 0
+    assert all(1 <= a < 200 * 40 for a in asked)     # the summary tests only uncertified solutions: none here
 
 
 def test_the_summary_system_on_the_tracking_homotopy_equals_its_coefficients():

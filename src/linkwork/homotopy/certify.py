@@ -23,7 +23,16 @@ the test stricter, so "certified" stays true with the bound.
 Real solutions: for a system with real coefficients, a test passed at a *real* point x means ξ is
 real (Newton's iterates from a real point stay real), so real solutions are tested at Re(x).
 Limits: the arithmetic is floating point (complex128), not interval or exact rational arithmetic as in
-alphaCertified — the test is a strong numerical certificate, not a computer proof.
+alphaCertified — the test is a strong numerical certificate, not a computer proof.  A point whose μ exceeds
+:data:`MU_MAX` = 10⁻³/ε (4.5·10¹²) is not certified: there DF⁻¹ is not resolved in double precision at
+all, and β — the Newton step of a residual that is itself rounding — means nothing (an exact double root
+of a 4-bar's change point, where F(x) rounded to 10⁻³², had β = 10⁻³², μ = 7·10¹⁶, α = 5·10⁻¹⁶).
+Carrying F(x)'s rounding through DF⁻¹ (|δF_i| ≤ (T_i + d_i) ε ‖F_i‖ ‖x‖₁^{d_i} for T_i terms,
+Kostlan's bound with |c|; μ (T + D) ε ‖x‖₁ added to β) would be the rigorous form; with it, no point with
+μ above ≈ (2α₀ / ((T + D) ε D^{3/2}))^{1/2} can pass — and the Stewart–Gough SS form's large postures
+(‖x‖ ≈ 200, μ ≈ 2·10⁷; 600 of 12,000 solutions) would lose their certificates (one ulp of rounding, T + D
+replaced by 1, already takes all 600 above α₀).  Certifying those needs the α-test in double-double
+arithmetic (not done: see docs/homotopy.md).
 
 >>> import numpy as np
 >>> from linkwork.homotopy.system import PolySystem
@@ -43,11 +52,13 @@ from .evaluation import system_eval
 from .system import PolySystem
 from .elimination import inverse_norms_compiled
 
-__all__ = ["ALPHA_0", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees",
+__all__ = ["ALPHA_0", "MU_MAX", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees",
            "inverse_norms"]
 
 #: Smale's constant: α < ALPHA_0 makes x an approximate zero
 ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0
+#: a larger μ is not resolved in double precision: no certificate there (see the module)
+MU_MAX = 1e-3 / float(np.finfo(float).eps)
 
 
 def group_degrees(F: PolySystem) -> np.ndarray:
@@ -143,7 +154,7 @@ def alpha_test(F: PolySystem, x, group=None, values=None) -> dict:
     """Smale's α-test at points x (k, n) of the square system ``F`` (point i of coefficient set
     ``group[i]``, default 0): a dict of arrays ``alpha``, ``beta``, ``gamma`` (the upper bound), ``mu``
     (an upper bound of :func:`condition_number`: its Frobenius form ‖S⁻¹‖_F where that already certifies,
-    else the exact value), ``certified`` (α < ALPHA_0 — the same verdict as with the exact μ), ``radius``
+    else the exact value), ``certified`` (α < ALPHA_0 and μ ≤ MU_MAX — the same verdict as with the exact μ), ``radius``
     (2β: the zero lies within it) and ``residual`` (‖F(x)‖∞).  β and the bound of μ come from one LU of
     S = diag(scaling)⁻¹ DF per point (S y = F / scaling is DF y = F).  ``values`` (F(x), DF(x)) if already
     evaluated."""
@@ -158,12 +169,12 @@ def alpha_test(F: PolySystem, x, group=None, values=None) -> dict:
     n1 = np.sqrt(1.0 + np.linalg.norm(x, axis=1) ** 2)
     mu = _mu(F, good & np.isfinite(op), op)                           # an upper bound: ‖S⁻¹‖_F ≥ ‖S⁻¹‖₂
     with np.errstate(invalid="ignore"):
-        exact = ~(np.isfinite(beta * mu) & (beta * mu * D ** 1.5 / (2.0 * n1) < ALPHA_0))
+        exact = ~(np.isfinite(beta * mu) & (beta * mu * D ** 1.5 / (2.0 * n1) < ALPHA_0) & (mu <= MU_MAX))
     if exact.any():                                                   # the bound did not certify: the SVD's μ
         mu[exact] = condition_number(F, x[exact], J[exact], g[exact])
     gamma = mu * D ** 1.5 / (2.0 * n1)
     with np.errstate(invalid="ignore"):
         alpha = beta * gamma
-    ok = np.isfinite(alpha) & (alpha < ALPHA_0)
+    ok = np.isfinite(alpha) & (alpha < ALPHA_0) & (mu <= MU_MAX)      # beyond MU_MAX: not resolved (module)
     return {"alpha": alpha, "beta": beta, "gamma": gamma, "mu": mu, "certified": ok, "radius": 2.0 * beta,
             "residual": np.abs(f).max(1, initial=0)}

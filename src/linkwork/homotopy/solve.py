@@ -377,24 +377,32 @@ def _merge_sets(xf, gf, B: int, merge_tol: float):
     return xf[keep], gf[keep], mult[keep], np.flatnonzero(keep)
 
 
-def _certify(Fsq: PolySystem, sols, sg, real, singular, values):
-    """(sols polished, alpha, beta, certified, residual) — real nonsingular solutions of real sets polished
-    by real Newton and tested at the real point, the other nonsingular ones tested where they are (the end
-    points' affine Newton of :func:`end_points` left them at the rounding level; batched over sets);
-    ``residual`` ‖F̃(x)‖∞ at the tested points from the α-test's evaluation (NaN at the singular ones,
-    which are not tested); ``values`` (F̃, DF̃) at ``sols`` as given (the complex ones' α-test uses them)."""
+def _certify(Fsq: PolySystem, sols, sg, real, singular_tol: float, values):
+    """(sols polished, singular, alpha, beta, certified, residual) — every solution α-tested: the real ones
+    of real sets after real Newton, at the real point, the others where they are (the end points' affine
+    Newton of :func:`end_points` left them at the rounding level; batched over sets).  Only the ones not
+    certified get :func:`projective_singular` (a certified zero is simple: at it DF is invertible, Smale's
+    α-theorem), at their end points, and a singular one is put back there (Newton near a singular root may
+    run off to another).  ``residual`` ‖F̃(x)‖∞ at the tested points from the α-test's evaluation (NaN at
+    the singular ones); ``values`` (F̃, DF̃) at ``sols`` as given."""
     k = len(sols)
     real_coeffs = ~np.any(Fsq.coefficients.imag != 0, axis=(1, 2))[sg]     # real Newton: a real system only
-    polish = real & ~singular & real_coeffs
+    polish = real & real_coeffs
     alpha, beta, cert, resid = np.full(k, np.inf), np.full(k, np.inf), np.zeros(k, bool), np.full(k, np.nan)
-    other = ~singular & ~polish
+    ends = sols.copy()
     if polish.any():
         sols[polish] = _newton(Fsq, sols[polish].real.astype(complex), sg[polish], 3).real
-    for rows, vals in ((polish, None), (other, values)):
+    for rows, vals in ((polish, None), (~polish, values)):
         if rows.any():
             a = alpha_test(Fsq, sols[rows], sg[rows], None if vals is None else (vals[0][rows], vals[1][rows]))
             alpha[rows], beta[rows], cert[rows], resid[rows] = a["alpha"], a["beta"], a["certified"], a["residual"]
-    return sols, alpha, beta, cert, resid
+    singular, test = np.zeros(k, bool), np.flatnonzero(~cert)
+    if len(test):
+        singular[test] = projective_singular(Fsq, ends[test], singular_tol, sg[test],
+                                             None if values is None else (values[0][test], values[1][test]))
+    back = singular
+    sols[back], alpha[back], beta[back], resid[back] = ends[back], np.inf, np.inf, np.nan
+    return sols, singular, alpha, beta, cert, resid
 
 
 def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: int) -> list:
@@ -416,9 +424,8 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     fin = ended & (full <= bound)                               # ... and of F itself
     sols, sg, mult, kept = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
     values = (f[fin][kept], J[fin][kept]) if len(fe) else None                      # at sols: one evaluation
-    singular = projective_singular(Fsq, sols, opts["singular_tol"], sg, values)
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
-    sols, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, singular, values)
+    sols, singular, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, opts["singular_tol"], values)
     redo = np.flatnonzero(~np.isfinite(resid)) if same else np.arange(len(sols))   # the α-test evaluated Fsq
     if len(redo) and same and values is not None:                                 # the singular ones: not moved
         resid[redo] = np.abs(values[0][redo]).max(1, initial=0)
