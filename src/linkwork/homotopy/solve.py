@@ -52,11 +52,11 @@ class HomotopyResult:
 
     ``solutions`` (k, n) complex; ``real`` (k,) whether |Im x| ≤ ``real_tol`` (1 + ‖x‖) (those rows are
     then real, polished by real Newton); ``singular`` (k,) whether the solution is numerically singular
-    (:func:`projective_singular`: σ_min/σ_max < ``singular_tol`` of the projective Newton matrix, so a
-    large regular solution is not singular); ``multiplicity`` (k,) how many paths ended there; ``residuals``
-    (k,) ‖F(x)‖∞ of the normalised system; ``certified`` (k,) Smale's α-test passed (real nonsingular
-    solutions of a real system tested at the real point, so the zero it certifies is real; the other
-    nonsingular ones at their complex point; singular ones never) and ``alpha`` (k,) its α; ``counts`` a dict:
+    (not certified, and :func:`projective_singular`: σ_min/σ_max < ``singular_tol`` of the projective Newton
+    matrix, so a large regular solution is not singular); ``multiplicity`` (k,) how many paths ended there;
+    ``residuals`` (k,) ‖F(x)‖∞ of the normalised system; ``certified`` (k,) Smale's α-test passed (real
+    solutions of a real system tested at the real point, so the zero it certifies is real; the others at
+    their complex point; a certified zero is simple) and ``alpha`` (k,) its α; ``counts`` a dict:
     paths, finite_paths, at_infinity, failed, extraneous, finite (distinct), real, singular, path_jumps,
     certified (real solutions certified), certified_all (all solutions certified), separated (the α-test balls
     of radius 2β are pairwise disjoint: the certified zeros are distinct);
