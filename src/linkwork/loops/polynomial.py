@@ -384,21 +384,18 @@ def _seed(ps: PolynomialSystem, fam, rng, key_seed: int):
 
 
 def loop_parameters(ps: PolynomialSystem, seed: int) -> np.ndarray:
-    """A random complex parameter point for a monodromy loop, spread wide so that loops wind around
-    many branch points: lengths L z (z complex standard normal), angles 2π u + ¼ i v (u uniform, v
-    normal; seeded) — near the real turns, where an angle's cos and sin are of order 1 (with angles z,
-    a random 6R arm's target orientation had entries ~ cosh 2 cubed, and its loops lost 10 % of their paths)."""
+    """A random complex parameter point for a monodromy loop: lengths L z (z complex normal: wide, so that
+    loops wind around many branch points), angles 2π u + ¼ i v (u uniform, v normal; seeded): cos and sin
+    of order 1 (angles z gave a 6R arm's target orientation entries ~ cosh³ 2; its loops lost 10 % of paths)."""
     rng = np.random.default_rng(seed)
     k = len(ps.parameters)
-    z = rng.standard_normal(k) + 1j * rng.standard_normal(k)
-    ang = 2 * np.pi * rng.random(k) + 0.25j * rng.standard_normal(k)
-    return np.where(_is_angle(ps), ang, ps.loop_model.scale * z)
+    z, u, v = rng.standard_normal(k) + 1j * rng.standard_normal(k), rng.random(k), rng.standard_normal(k)
+    return np.where(_is_angle(ps), 2 * np.pi * u + 0.25j * v, ps.loop_model.scale * z)
 
 
 def monodromy_start_set(ps: PolynomialSystem, classes: str = "output", *, seed: int = 0, stable_loops: int = 10):
-    """The start set of the closure by monodromy (:mod:`linkwork.homotopy.monodromy`): one solution per class
-    (``classes``: "output" — a pose of the output frame — or "configuration") over a random complex point,
-    loops through :func:`loop_parameters` points, then carried to :func:`generic_parameters` (``rebased``)."""
+    """The start set by monodromy (:mod:`linkwork.homotopy.monodromy`): one solution per class ("output": a pose
+    of the output frame, or "configuration"), loops through :func:`loop_parameters`, then ``rebased``."""
     from ..homotopy.monodromy import start_set_by_monodromy
     fam, rng = parameter_family(ps), np.random.default_rng(seed + 4242)
     x0, p0 = _seed(ps, fam, rng, seed)
@@ -430,9 +427,9 @@ def start_set(ps: PolynomialSystem, *, max_paths: int = 20000, classes: str = "o
         build = (lambda: start_set_by_class(fam, generic_parameters(ps, int(key[:8], 16)), class_keys(ps, classes),
                                             max_paths=max_paths))
     else:
-        seed = int(structure_key(start_set_key(ps), "monodromy", classes)[:8], 16) % 100_000   # the loops of before,
-        key, build = structure_key(start_set_key(ps), "monodromy", "rebased", "clean-loops", classes), (  # new files
-            lambda: monodromy_start_set(ps, classes, seed=seed))
+        seed = int(structure_key(start_set_key(ps), "monodromy", classes)[:8], 16) % 100_000   # the old loops' seed
+        key = structure_key(start_set_key(ps), "monodromy", "rebased", "clean-loops", classes)      # new files
+        build = (lambda: monodromy_start_set(ps, classes, seed=seed))
     if start_set_path(key) is not None:
         return cached_start_set(key, len(ps.variables), build)
     if key not in _START_SETS:                  # no writable disk cache: keep it in memory, not rebuilt per call
