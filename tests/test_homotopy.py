@@ -2,6 +2,8 @@
 NumPy's companion-matrix roots, Bézout counts of generic dense systems, systems with known
 solutions at infinity and a double root, finite differences for the Jacobian, Smale's α-test."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -233,6 +235,11 @@ def test_start_set_cache_round_trip_tamper_and_no_pickle(tmp_path, monkeypatch):
         b = hp.cached_start_set(key, 2, build)
     assert b.source == "disk" and len(builds) == 1          # loaded, not built again
     assert np.array_equal(a.solutions, b.solutions) and np.array_equal(a.p_generic, b.p_generic)
+    reads, load = [], hp.load_start_set
+    monkeypatch.setattr(hp, "load_start_set", lambda *args: reads.append(1) or load(*args))
+    assert hp.cached_start_set(key, 2, build) is b and not reads    # read and checked once per process
+    os.utime(path, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns + 10**9))
+    assert hp.cached_start_set(key, 2, build).source == "disk" and reads == [1]   # the file changed: read again
     with np.load(path, allow_pickle=False) as z:             # arrays only: readable without pickle
         assert all(z[f].dtype != object for f in z.files)
     # tampered solutions: the checksum no longer matches

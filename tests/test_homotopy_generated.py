@@ -106,7 +106,7 @@ def test_tracks_with_the_generated_evaluation_equal_the_tables():
     assert np.all(np.abs(a[3] - b[3]) <= 1)
 
 
-def test_generated_text_is_ours_and_keyed_by_structure():
+def test_generated_text_is_ours_and_keyed_by_structure(monkeypatch):
     hom, _ = parameter_homotopy("3-RPR")
     other, _ = parameter_homotopy("SG-SS")
     src = straight_line.structural_source(hom.arrays)
@@ -114,9 +114,14 @@ def test_generated_text_is_ours_and_keyed_by_structure():
     assert straight_line.structural_function(hom.arrays) is straight_line.structural_function(hom.arrays)
     assert straight_line.structural_function(hom.arrays) is not straight_line.structural_function(other.arrays)
     assert straight_line.program_size(other.arrays) < straight_line.GENERATE_MAX_PRODUCTS
-    # compiled (above): used from WARM_MIN_PATHS paths on; never compiled: only from GENERATE_MIN_PATHS
-    assert straight_line.worth_generating(other.arrays, straight_line.WARM_MIN_PATHS)
+    # loaded in this process (above): used for any batch; compiled on disk only (its marker): once this process
+    # has evaluated WARM_MIN_PATHS paths of it, in one batch or many; never compiled: from GENERATE_MIN_PATHS
+    assert straight_line.worth_generating(other.arrays, 1)
+    key = straight_line._structure_key(other.arrays)
+    monkeypatch.setattr(straight_line, "_FUNCTIONS", {k: f for k, f in straight_line._FUNCTIONS.items() if k != key})
+    monkeypatch.setattr(straight_line, "_SEEN", {})
     assert not straight_line.worth_generating(other.arrays, straight_line.WARM_MIN_PATHS - 1)
+    assert straight_line.worth_generating(other.arrays, 1)                  # WARM_MIN_PATHS in all
     E = np.array([[4, 0], [0, 3], [1, 1], [0, 0]])                            # a structure no test compiles
     fresh = total_degree_homotopy(PolySystem(E, np.arange(1.0, 9.0).reshape(2, 4)), 1.0, np.ones(3))
     assert straight_line.worth_generating(fresh.arrays, straight_line.GENERATE_MIN_PATHS)

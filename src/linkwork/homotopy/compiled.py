@@ -191,16 +191,16 @@ def _row_programs(n, ei, ez, zp, zt, zptr, mptr, mv):
     """Which products c_e · v_s make each H_i and each nonzero H_X[i, j], as CSR lists over the value
     vector v = (X₀^p x^E[t] per pair z; ∂/∂X₀ per pair; ∂/∂x_j per pair and variable): (hptr, hc, hs)
     per row and (jptr, jr, jj, jc, js) per (row, column) — so the kernel sums each output in a register."""
-    Z = len(zp)
-    h, j = [], []
-    for e, (i, z) in enumerate(zip(ei, ez)):
-        h.append((i, e, z))
-        if zp[z] > 0:
-            j.append((i * (n + 1), e, Z + z))
-        for r in range(mptr[zt[z] + 1] - mptr[zt[z]]):
-            j.append((i * (n + 1) + mv[mptr[zt[z]] + r] + 1, e, 2 * Z + zptr[z] + r))
-    h = np.array(sorted(h), np.int64).reshape(-1, 3)
-    j = np.array(sorted(j), np.int64).reshape(-1, 3)
+    Z, e = len(zp), np.arange(len(ei))
+    h = np.stack([ei, e, ez], 1).reshape(-1, 3)
+    x0 = zp[ez] > 0                                                     # the X₀ column's products
+    cnt = np.diff(mptr)[zt[ez]]                                         # each entry's term's variables
+    re = np.repeat(e, cnt)
+    r = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    j = np.concatenate([np.stack([ei[x0] * (n + 1), e[x0], Z + ez[x0]], 1).reshape(-1, 3),
+                        np.stack([ei[re] * (n + 1) + mv[mptr[zt[ez[re]]] + r] + 1, re, 2 * Z + zptr[ez[re]] + r],
+                                 1).reshape(-1, 3)]).astype(np.int64)
+    h, j = (a[np.lexsort((a[:, 2], a[:, 1], a[:, 0]))] for a in (h.astype(np.int64), j))    # = sorted tuples
     hptr = np.searchsorted(h[:, 0], np.arange(n + 1))
     targets, start = np.unique(j[:, 0], return_index=True)
     jptr = np.append(start, len(j))

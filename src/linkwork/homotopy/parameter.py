@@ -360,13 +360,25 @@ def load_start_set(path: Path, key: str, n_vars: int) -> StartSet | None:
     return StartSet(sols, p, counts, key, "disk")
 
 
+#: start sets read in this process, by file: (size, mtime) when read, the set (a file changed since is read again)
+_LOADED: dict = {}
+
+
 def cached_start_set(key: str, n_vars: int, build: Callable[[], StartSet]) -> StartSet:
-    """The start set of structure ``key``: from the disk cache if a valid file is there, else ``build()``
-    (then stored)."""
+    """The start set of structure ``key``: from the disk cache if a valid file is there (read and checked once
+    per process while the file's size and time stay the same: 5 ms a call for a batch's solve), else
+    ``build()`` (then stored)."""
     path = start_set_path(key)
     if path is not None and path.exists():
+        stat = path.stat()
+        seen = _LOADED.get(str(path))
+        if seen is not None and seen[0] == (stat.st_size, stat.st_mtime_ns) and seen[1].solutions.shape[1] == n_vars:
+            return seen[1]
         st = load_start_set(path, key, n_vars)
         if st is not None:
+            if len(_LOADED) >= 32:
+                _LOADED.pop(next(iter(_LOADED)))
+            _LOADED[str(path)] = ((stat.st_size, stat.st_mtime_ns), st)
             return st
     st = build()
     st = StartSet(st.solutions, st.p_generic, st.counts, key, "built")

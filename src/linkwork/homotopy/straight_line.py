@@ -17,8 +17,9 @@ c(t) and ċ(t) stay in the generic kernel.
 
 :func:`structural_function` returns it for a homotopy when :func:`worth_generating` says so: a program
 short enough to compile (≈ 16 s for the Stewart–Gough SS form, once per structure), in a batch large enough
-to start that compilation, or of a thousand paths or more once it is compiled (it is then loaded from the
-cache in well under a second).  The gain is in the tracking: the Stewart–Gough SS form's 40-path batches
+to start that compilation, or once a thousand paths of it have been evaluated in this process (in any
+number of batches) when it is compiled (it is then loaded from the cache in well under a second; loaded, it
+serves every batch — a loop of one-instance solves too).  The gain is in the tracking: the Stewart–Gough SS form's 40-path batches
 evaluate in 0.94 µs instead of ≈ 2 µs (``benchmarks/bench_homotopy_generated.py``).
 
 >>> import numpy as np
@@ -55,7 +56,8 @@ def signature():
 #: a batch of this many paths compiles the structure's function when it is not compiled yet (≈ 16 s for the
 #: Stewart–Gough SS form's 730 products, once: later processes load it from the cache)
 GENERATE_MIN_PATHS = 20000
-#: a batch of this many paths uses the function once it is compiled (below, loading it costs more than it saves)
+#: once this process has evaluated this many paths of a structure compiled on disk, it loads the function
+#: (for fewer, loading costs more than it saves; once loaded, every batch uses it)
 WARM_MIN_PATHS = 1000
 #: a structure with more products than this keeps the table-driven evaluation (LLVM's time grows faster:
 #: the 6-UPS Stewart form's 3,812 had not compiled after 5 minutes)
@@ -71,15 +73,26 @@ def program_size(hd) -> int:
 
 def worth_generating(hd, n_paths: int) -> bool:
     """Whether a batch of ``n_paths`` paths on structure ``hd`` gets the generated evaluation: a structure of
-    at most GENERATE_MAX_PRODUCTS products, in a batch of GENERATE_MIN_PATHS paths, or of WARM_MIN_PATHS once
-    the function is compiled (in this process, or on disk: a marker written after its first compilation)."""
-    if n_paths < WARM_MIN_PATHS or program_size(hd) > GENERATE_MAX_PRODUCTS:
+    at most GENERATE_MAX_PRODUCTS products, once its function is loaded in this process (any batch), or in a
+    batch of GENERATE_MIN_PATHS paths, or once this process has evaluated WARM_MIN_PATHS paths of it (in
+    one batch or many: a loop of one-instance solves too) and it is compiled on disk (a marker written after
+    its first compilation)."""
+    if program_size(hd) > GENERATE_MAX_PRODUCTS:
         return False
+    key = _structure_key(hd)
+    if key in _FUNCTIONS:
+        return True
+    _SEEN[key] = _SEEN.get(key, 0) + n_paths
     if n_paths >= GENERATE_MIN_PATHS:
         return True
-    key = _structure_key(hd)
+    if _SEEN[key] < WARM_MIN_PATHS:
+        return False
     marker = _marker(key)
-    return key in _FUNCTIONS or (marker is not None and marker.exists())
+    return marker is not None and marker.exists()
+
+
+#: paths evaluated per structure in this process (worth_generating)
+_SEEN: dict = {}
 
 
 def _marker(key: str):
@@ -187,12 +200,22 @@ def structural_function(hd):
 
 
 def _structure_key(hd) -> str:
-    """SHA-256 of the tables the text is made from (the same key, the same text)."""
+    """SHA-256 of the tables the text is made from (the same key, the same text); remembered for the last
+    64 table tuples (each held, so that its id is not reused: a kernel call asks 3–6 times per solve)."""
+    seen = _KEYS.get(id(hd))
+    if seen is not None and seen[0] is hd:
+        return seen[1]
     h = hashlib.sha256(f"straight-line-{GENERATOR}".encode())
     for i in _STRUCTURE:
         a = np.ascontiguousarray(hd[i])
         h.update(f"{i}{a.dtype.str}{a.shape}".encode() + a.tobytes())
-    return h.hexdigest()
+    if len(_KEYS) >= 64:
+        _KEYS.pop(next(iter(_KEYS)))
+    _KEYS[id(hd)] = (hd, h.hexdigest())
+    return _KEYS[id(hd)][1]
+
+
+_KEYS: dict = {}
 
 
 #: the entries of the kernel's tables that the text depends on (exponents, entries, value and row programs)

@@ -57,8 +57,7 @@ from .results import LoopSolution
 __all__ = ["PolynomialSystem", "polynomial_system", "cached_polynomial_system", "homotopy_solve", "homotopy_modes",
            "HomotopyModes", "CHOP", "parameter_family", "generic_parameters", "start_set_key", "start_set",
            "homotopy_solve_batch", "homotopy_modes_batch", "real_mode_counts", "START_METHODS", "DIRECT_MAX_PATHS",
-           "CLASSES", "complex_q", "class_keys", "loop_parameters", "monodromy_start_set", "resolve_start",
-           "start_set_info"]
+           "CLASSES", "complex_q", "class_keys", "loop_parameters", "monodromy_start_set", "resolve_start", "start_set_info"]
 
 #: how homotopy_solve starts: every path of the total-degree homotopy, the cached generic start set, or
 #: "auto" (total degree up to DIRECT_MAX_PATHS paths, else the start set)
@@ -261,6 +260,7 @@ def resolve_start(ps: PolynomialSystem, start: str) -> str:
     return "total_degree" if _direct(ps) else "parameter"
 
 
+@lru_cache(maxsize=32)
 def parameter_family(ps: PolynomialSystem) -> ParameterFamily:
     """The closure as a family F(x; p) over its actuated values p (complex allowed), with its atom form
     (polynomial coefficients in cos/sin of actuated angles and in lengths: the compiled tracker) when it has one."""
