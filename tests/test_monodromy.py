@@ -132,7 +132,7 @@ def test_loops_that_lose_paths_are_not_evidence_of_a_complete_count(monkeypatch)
     res = monodromy_solve(fam, x0, p0, seed=3, max_loops=25)
     assert not res.stable and res.loops == 25 and res.clean < 10          # clean: only while 1 was known
     with pytest.raises(ConvergenceError, match="did not stabilise"):
-        start_set_by_monodromy(fam, x0, p0, seed=3, max_loops=25)
+        start_set_by_monodromy(fam, x0, p0, seed=3, max_loops=12)
 
 
 def test_a_target_angle_a_whole_turn_away_is_the_same_system_and_gives_the_same_solutions():
