@@ -52,8 +52,8 @@ from .evaluation import system_eval
 from .system import PolySystem
 from .elimination import inverse_norms_compiled
 
-__all__ = ["ALPHA_0", "MU_MAX", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number", "group_degrees",
-           "inverse_norms"]
+__all__ = ["ALPHA_0", "MU_MAX", "alpha_test", "bombieri_weyl_norm", "bombieri_weyl_table", "condition_number",
+           "group_degrees", "inverse_norms"]
 
 #: Smale's constant: α < ALPHA_0 makes x an approximate zero
 ALPHA_0 = (13.0 - 3.0 * sqrt(17.0)) / 4.0

@@ -140,9 +140,9 @@ def _new_classes(keys_known, keys, tol):
 
 def _carry(family, sols, p_from, p_to, seed, tries: int = 3):
     """The distinct finite end points over p_to of the paths from ``sols`` over p_from, how many paths
-    failed (or were lost to a merge) and how many were tracked in all — the edge tracked again along another arc (another γ, the
-    retries' careful steps) while paths were lost, up to ``tries`` runs, keeping the run that lost fewest
-    (one run's paths: a permutation only if none was lost).  The strict corrector: tracker eq. (2) is for
+    failed (or were lost to a merge) and how many were tracked in all — the edge tracked again along
+    another arc (another γ, the retries' careful steps) while paths were lost, up to ``tries`` runs,
+    keeping the run that lost fewest (one run's paths: a permutation only if none was lost).  The strict corrector: tracker eq. (2) is for
     solves from a start set."""
     if not len(sols):
         return sols, 0, 0

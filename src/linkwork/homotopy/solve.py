@@ -130,7 +130,6 @@ def _newton(F: PolySystem, x, group, iters: int = 8):
     return x
 
 
-
 def _cluster(near):
     """Labels (N,) grouping points by ``near`` (N, N: point i is within the merge tolerance of point j, as
     tol (1 + ‖x_i‖)) — greedy, in order: each unlabelled point takes the unlabelled points near it."""
@@ -400,8 +399,7 @@ def _certify(Fsq: PolySystem, sols, sg, real, singular_tol: float, values):
     if len(test):
         singular[test] = projective_singular(Fsq, ends[test], singular_tol, sg[test],
                                              None if values is None else (values[0][test], values[1][test]))
-    back = singular
-    sols[back], alpha[back], beta[back], resid[back] = ends[back], np.inf, np.inf, np.nan
+    sols[singular], alpha[singular], beta[singular], resid[singular] = ends[singular], np.inf, np.inf, np.nan
     return sols, singular, alpha, beta, cert, resid
 
 

@@ -209,10 +209,11 @@ def _structure_key(hd) -> str:
     for i in _STRUCTURE:
         a = np.ascontiguousarray(hd[i])
         h.update(f"{i}{a.dtype.str}{a.shape}".encode() + a.tobytes())
+    key = h.hexdigest()
     if len(_KEYS) >= 64:
         _KEYS.pop(next(iter(_KEYS)))
-    _KEYS[id(hd)] = (hd, h.hexdigest())
-    return _KEYS[id(hd)][1]
+    _KEYS[id(hd)] = (hd, key)
+    return key
 
 
 _KEYS: dict = {}
