@@ -79,6 +79,7 @@ def test_start_set_tracks_to_a_real_instance_like_the_total_degree_homotopy():
     assert _same_sets(r.solutions, ref.solutions)
 
 
+@pytest.mark.slow
 def test_a_start_set_rebased_to_another_point_solves_it_and_is_kept_where_paths_merge():
     from linkwork.homotopy.parameter import rebased
     fam, p = dense_family(2, 3, seed=5)
@@ -113,6 +114,7 @@ def test_unstable_monodromy_and_bad_seeds_are_errors():
         seed_point(bad, np.array([0.5 + 0j]), np.array([1.0 + 0j]))
 
 
+@pytest.mark.slow
 def test_loops_that_lose_paths_are_not_evidence_of_a_complete_count(monkeypatch):
     """A loop whose edges lost paths is no permutation of the known set: it must neither count towards
     stability nor be called clean — with every loop losing its last path, the count never stabilises
