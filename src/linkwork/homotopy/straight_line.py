@@ -172,7 +172,7 @@ def structural_source(hd) -> str:
     lines.append(f"    Ht[{n}] = 0.0j")
     head = [f'"""linkwork generated homotopy evaluation (generator {GENERATOR}); do not edit."""', "import numba",
             "from numba import types", "", "",
-            f"@numba.cfunc({SIGNATURE_TEXT}, cache=True, nopython=True, boundscheck=False, error_model='numpy')",
+            f"@numba.cfunc({SIGNATURE_TEXT}, cache=True, nopython=True, boundscheck=False, error_model='numpy', fastmath={{'contract'}})",
             "def structural(X, c, ct, patch, H, HX, Ht):"]
     return "\n".join(head + lines) + "\n"
 
