@@ -216,6 +216,29 @@ def test_parameter_homotopy_of_a_random_dense_family_equals_total_degree():
             assert np.min(np.linalg.norm(r.solutions - z, axis=1)) < 1e-8 * (1 + np.linalg.norm(z))
 
 
+def test_a_parameter_path_ending_at_an_extraneous_root_is_not_complete():
+    """x² − p and x³ − p x: the squared-up system (x³ − p x) + a (x² − p) = (x² − p)(x + a) has the extra
+    root x = −a for every p.  A start set holding it (as a path that jumped would end) gives a result with
+    one extraneous end that is not complete — it was counted complete before."""
+    from linkwork.homotopy.parameter import ParameterFamily, StartSet, track_parameters
+    E = np.array([[3], [2], [1], [0]])
+
+    def coeffs(P):
+        one, zero, p = np.ones(len(P)), np.zeros(len(P)), P[:, 0]
+        return np.stack([np.stack([zero, one, zero, -p], -1), np.stack([one, zero, -p, zero], -1)], 1).astype(complex)
+    fam = ParameterFamily(E, coeffs, 1)
+    a = np.random.default_rng(0).standard_normal((1, 1))[0, 0]            # the squaring-up of seed 0
+    pg = 0.7 + 0.4j
+    good = StartSet(np.array([[np.sqrt(pg)], [-np.sqrt(pg)]]), np.array([pg]), np.zeros(3, np.int64))
+    bad = StartSet(np.array([[np.sqrt(pg)], [-np.sqrt(pg)], [-a + 0j]]), np.array([pg]), np.zeros(3, np.int64))
+    [r] = track_parameters(fam, good, np.array([[2.0]]))
+    assert r.complete and r.counts["extraneous"] == 0 and r.counts["finite"] == 2
+    [r] = track_parameters(fam, bad, np.array([[2.0]]))
+    assert r.counts["extraneous"] == 1 and r.counts["finite"] == 2 and r.counts["failed"] == 0
+    assert not r.complete
+    assert np.allclose(np.sort(r.solutions[:, 0].real), [-np.sqrt(2), np.sqrt(2)])
+
+
 def test_start_set_cache_round_trip_tamper_and_no_pickle(tmp_path, monkeypatch):
     import warnings
     from linkwork.homotopy import parameter as hp

@@ -47,7 +47,7 @@ import os
 import tempfile
 import warnings
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -223,7 +223,11 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     The corrections stop on their a-posteriori bound (``corrector="estimate"``, eq. (2) of
     :mod:`~linkwork.homotopy.tracker`, above t = 0.1: Stewart–Gough 26.7 → 22.8 evaluations per path); a retry of an
     instance takes :data:`RETRY_STEPS` with its new γ — smaller steps and the strict rule.  With
-    ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences)."""
+    ``family.atoms`` the compiled kernel tracks (H_t analytic), else the NumPy loop (H_t by differences).
+    Every start solution is a root of the whole system, so its path ends at one (its continuation): a
+    path ending at a root of the squared-up system only (``counts["extraneous"]``) has jumped, and the
+    result is not ``complete`` (its retry tracks the instance again) — the general 6R family's did, on
+    4 corrections a step, and was counted complete with 15 of its 16 solutions."""
     Pu = np.atleast_2d(np.asarray(P_user, dtype=complex))
     if Pu.shape[-1] != family.n_params or Pu.ndim != 2:
         raise InputError(f"track_parameters: parameter sets (B, {family.n_params}) needed, got {np.shape(P_user)}")
@@ -276,7 +280,8 @@ def track_parameters(family: ParameterFamily, start: StartSet, P_user, *, seed: 
     if family.atoms is not None:                                    # the summary evaluates on the tracking structure
         use_homotopy(Fsq, hom)
     x, kind = end_points(Fsq, X, status, patch, opts, group, ev, endgame_runner(trk, ev, X0, group), newton)
-    return summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
+    out = summarise_batch(Fsq, PolySystem(family.exponents, normalise_rows(Cu)), (x, kind), opts, S, B)
+    return [replace(r, complete=r.complete and r.counts["extraneous"] == 0) for r in out]
 
 
 def rebased(fam: ParameterFamily, st: StartSet, p, tries: int = 3) -> StartSet:

@@ -60,7 +60,8 @@ class HomotopyResult:
     paths, finite_paths, at_infinity, failed, extraneous, finite (distinct), real, singular, path_jumps,
     certified (real solutions certified), certified_all (all solutions certified), separated (the α-test balls
     of radius 2β are pairwise disjoint: the certified zeros are distinct);
-    ``complete`` whether every path ended cleanly (finite or at infinity) without path jumping."""
+    ``complete`` whether every path ended cleanly (finite or at infinity) without path jumping (and, from
+    a start set, none at an extraneous root: :func:`~linkwork.homotopy.track_parameters`)."""
 
     solutions: np.ndarray
     real: np.ndarray
@@ -515,9 +516,9 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
 
 
 def with_retries(results: list, again, retries: int = RETRIES) -> list:
-    """``results`` with ``counts["retries"]``: each result whose paths did not all end cleanly (a failure
-    or a jump) is replaced by ``again(indices, k)`` (the same instances solved with seed + k: another γ,
-    patch and squaring-up), k = 1 … ``retries``, where that run has fewer failures and jumps."""
+    """``results`` with ``counts["retries"]``: each result whose paths did not all end cleanly (a failure,
+    a jump, or an extraneous end of a parameter homotopy) is replaced by ``again(indices, k)`` (the same instances solved with seed + k: another γ,
+    patch and squaring-up), k = 1 … ``retries``, where that run has fewer failures, jumps and extraneous ends."""
     out = [replace(r, counts=dict(r.counts, retries=0)) for r in results]
     for k in range(1, retries + 1):
         bad = [i for i, r in enumerate(out) if not r.complete]
@@ -530,4 +531,4 @@ def with_retries(results: list, again, retries: int = RETRIES) -> list:
 
 
 def _flaws(r: HomotopyResult) -> int:
-    return r.counts["failed"] + r.counts["path_jumps"]
+    return r.counts["failed"] + r.counts["path_jumps"] + r.counts["extraneous"]
