@@ -426,7 +426,8 @@ def summarise_batch(Fsq: PolySystem, Ffull: PolySystem, ends, opts, S: int, B: i
     ended = np.isfinite(res) & (res <= bound)                   # a root of the squared-up system
     fin = ended & (full <= bound)                               # ... and of F itself
     sols, sg, mult, kept = _merge_sets(xe[fin], ge[fin], B, opts["merge_tol"])
-    values = (f[fin][kept], J[fin][kept]) if len(fe) else None                      # at sols: one evaluation
+    at = np.flatnonzero(fin)[kept]                                                  # sols' rows of f and J
+    values = (f[at], J[at]) if len(fe) else None                                    # at sols: one evaluation
     real = np.abs(sols.imag).max(1, initial=0) <= opts["real_tol"] * (1 + np.linalg.norm(sols, axis=1))
     sols, singular, alpha, beta, cert, resid = _certify(Fsq, sols, sg, real, opts["singular_tol"], values)
     redo = np.flatnonzero(~np.isfinite(resid)) if same else np.arange(len(sols))   # the α-test evaluated Fsq
