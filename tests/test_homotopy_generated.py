@@ -94,6 +94,39 @@ def test_generated_total_degree_evaluation_with_several_groups():
         assert np.abs(u - v).max() <= 1e-13 * np.abs(u).max()
 
 
+def test_a_structure_written_in_functions_of_rows_evaluates_as_the_tables(monkeypatch):
+    """Above CHUNK_PRODUCTS products the text is several functions of consecutive rows, each with only the
+    values its rows use (the 6-UPS form's 3,812 products: six): made to happen here on the 3-RPR form."""
+    hom, _ = parameter_homotopy("3-RPR")
+    monkeypatch.setattr(straight_line, "CHUNK_PRODUCTS", straight_line.program_size(hom.arrays) // 3)
+    monkeypatch.setattr(straight_line, "_FUNCTIONS", {})
+    src = straight_line.structural_source(hom.arrays)
+    assert "def rows_2(" in src and src.count("@numba.njit(") == src.count("def rows_") >= 3
+    first = src[src.index("def rows_0("):src.index("def rows_1(")]
+    assert 0 < first.count("    v") < src[:src.index("@numba.cfunc")].count("    v")       # not every value
+    rng = np.random.default_rng(5)
+    X, t, g = points(hom, 30, rng)
+    a, b = hom.evaluate(X, t, g, generated=False), hom.evaluate(X, t, g, generated=True)
+    for u, v in zip(a, b):
+        assert np.abs(u - v).max() <= 1e-13 * np.abs(u).max()
+
+
+def test_the_batch_that_compiles_a_structure_grows_with_its_size(monkeypatch):
+    """GENERATE_MIN_PATHS paths per thousand products: a structure (never compiled, no marker) of ≈ 2,000
+    products needs a batch twice as large as a small one before its compilation starts."""
+    from itertools import product
+    monkeypatch.setattr(straight_line, "_SEEN", {})
+    E = np.array([e for e in product(range(9), repeat=3) if sum(e) <= 8])            # dense, degree 8
+    rng = np.random.default_rng(0)
+    big = total_degree_homotopy(PolySystem(E, rng.standard_normal((1, 3, len(E)))), 1.0, np.ones(4))
+    size = straight_line.program_size(big.arrays)
+    assert 1500 < size < straight_line.GENERATE_MAX_PRODUCTS
+    need = int(np.ceil(straight_line.GENERATE_MIN_PATHS * size / 1000))
+    assert not straight_line.worth_generating(big.arrays, straight_line.GENERATE_MIN_PATHS)
+    assert not straight_line.worth_generating(big.arrays, need - 1)
+    assert straight_line.worth_generating(big.arrays, need)
+
+
 def test_tracks_with_the_generated_evaluation_equal_the_tables():
     hom, st = parameter_homotopy("SG-SS")
     B = len(hom.Pu)

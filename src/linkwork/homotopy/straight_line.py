@@ -16,11 +16,14 @@ file is regenerated and compared on every use, Numba's cache files are authentic
 c(t) and ċ(t) stay in the generic kernel.
 
 :func:`structural_function` returns it for a homotopy when :func:`worth_generating` says so: a program
-short enough to compile (≈ 16 s for the Stewart–Gough SS form, once per structure), in a batch large enough
-to start that compilation, or once a thousand paths of it have been evaluated in this process (in any
-number of batches) when it is compiled (it is then loaded from the cache in well under a second; loaded, it
-serves every batch — a loop of one-instance solves too).  The gain is in the tracking: the Stewart–Gough SS form's 40-path batches
-evaluate in 0.94 µs instead of ≈ 2 µs (``benchmarks/bench_homotopy_generated.py``).
+short enough to compile (≈ 16 s for the Stewart–Gough SS form's 730 products, ≈ 100 s for the 6-UPS
+form's 3,812 written in six functions of rows; once per structure), in a batch large enough to pay for
+that compilation, or once a thousand paths of it have been evaluated in this process (in any number of
+batches) when it is compiled (it is then loaded from the cache in well under a second; loaded, it serves
+every batch — a loop of one-instance solves too).  The gain is in the tracking: the SS form's 40-path
+batches evaluate in 0.64–0.9 µs instead of ≈ 2 µs, the 6-UPS form's in 6.2 instead of 10.9 µs (2 threads;
+``benchmarks/bench_homotopy_generated.py``, ``benchmarks/bench_modes_large.py``).  Compiled with
+``fastmath={'contract'}`` (fused multiply-adds, each rounded once: 0.81–0.88 → 0.64 µs for the SS form).
 
 >>> import numpy as np
 >>> from linkwork.homotopy.system import PolySystem
@@ -34,12 +37,13 @@ evaluate in 0.94 µs instead of ≈ 2 µs (``benchmarks/bench_homotopy_generated
 from __future__ import annotations
 
 import hashlib
+import re
 
 import numpy as np
 
 __all__ = ["structural_source", "structural_function", "program_size", "worth_generating", "signature",
            "SIGNATURE_TEXT", "RANKS", "WARM_MIN_PATHS",
-           "GENERATE_MIN_PATHS", "GENERATE_MAX_PRODUCTS"]
+           "GENERATE_MIN_PATHS", "GENERATE_MAX_PRODUCTS", "CHUNK_PRODUCTS"]
 
 #: the arguments' ranks (X, c, ct, patch, H, HX, Ht: contiguous complex128 arrays)
 RANKS = (1, 1, 1, 1, 1, 2, 1)
@@ -53,17 +57,18 @@ def signature():
     from numba import types
     return types.void(*(types.complex128[:, ::1] if r == 2 else types.complex128[::1] for r in RANKS))
 
-#: a batch of this many paths compiles the structure's function when it is not compiled yet (≈ 16 s for the
-#: Stewart–Gough SS form's 730 products, once: later processes load it from the cache)
+#: a batch of this many paths per thousand products (and at least this many) compiles the structure's function
+#: when it is not compiled yet (≈ 16 s for the Stewart–Gough SS form's 730 products, ≈ 100 s for the 6-UPS
+#: form's 3,812: 76,000 paths, ≈ 2,000 instances; once: later processes load it from the cache)
 GENERATE_MIN_PATHS = 20000
 #: once this process has evaluated this many paths of a structure compiled on disk, it loads the function
 #: (for fewer, loading costs more than it saves; once loaded, every batch uses it)
 WARM_MIN_PATHS = 1000
-#: a structure with more products than this keeps the table-driven evaluation (LLVM's time grows faster:
-#: the 6-UPS Stewart form's 3,812 had not compiled after 5 minutes)
-GENERATE_MAX_PRODUCTS = 1500
+#: a structure with more products than this keeps the table-driven evaluation (its compilation would take
+#: minutes even in functions of rows: :data:`CHUNK_PRODUCTS`)
+GENERATE_MAX_PRODUCTS = 6000
 #: bump when the generated text changes meaning (the text is compared anyway; this names the generator)
-GENERATOR = 1
+GENERATOR = 2
 
 
 def program_size(hd) -> int:
@@ -74,7 +79,7 @@ def program_size(hd) -> int:
 def worth_generating(hd, n_paths: int) -> bool:
     """Whether a batch of ``n_paths`` paths on structure ``hd`` gets the generated evaluation: a structure of
     at most GENERATE_MAX_PRODUCTS products, once its function is loaded in this process (any batch), or in a
-    batch of GENERATE_MIN_PATHS paths, or once this process has evaluated WARM_MIN_PATHS paths of it (in
+    batch of GENERATE_MIN_PATHS paths per thousand products (at least GENERATE_MIN_PATHS), or once this process has evaluated WARM_MIN_PATHS paths of it (in
     one batch or many: a loop of one-instance solves too) and it is compiled on disk (a marker written after
     its first compilation)."""
     if program_size(hd) > GENERATE_MAX_PRODUCTS:
@@ -83,7 +88,7 @@ def worth_generating(hd, n_paths: int) -> bool:
     if key in _FUNCTIONS:
         return True
     _SEEN[key] = _SEEN.get(key, 0) + n_paths
-    if n_paths >= GENERATE_MIN_PATHS:
+    if n_paths >= GENERATE_MIN_PATHS * max(1.0, program_size(hd) / 1000):
         return True
     if _SEEN[key] < WARM_MIN_PATHS:
         return False
@@ -151,30 +156,67 @@ def _value_lines(hd) -> tuple[list, dict]:
 def structural_source(hd) -> str:
     """The module text of one structure's ``structural(X, c, ct, patch, H, HX, Ht)`` (a Numba cfunc):
     H, every entry of H_X (structural zeros written as zeros: the tracker's solve overwrites H_X) and H_t
-    from the coefficient entries c, their t-derivatives ct (zero where they do not vary) and the patch."""
+    from the coefficient entries c, their t-derivatives ct (zero where they do not vary) and the patch.
+    A structure of more than CHUNK_PRODUCTS products is written as functions of consecutive equation rows
+    (``rows_k``, each of at most about CHUNK_PRODUCTS, with the values its rows use) that ``structural``
+    calls in turn: LLVM's time grows faster than a function's length (the 6-UPS Stewart form's 3,812
+    products in one function had not compiled after 5 minutes)."""
+    n = hd[0].shape[1]
+    values, v = _value_lines(hd)
+    rows = _row_lines(hd, v)
+    patch = [f"    H[{n}] = {_sum(f'patch[{j}] * X[{j}]' for j in range(n + 1))} - 1.0"]
+    patch += [f"    HX[{n}, {j}] = patch[{j}]" for j in range(n + 1)] + [f"    Ht[{n}] = 0.0j"]
+    head = [f'"""linkwork generated homotopy evaluation (generator {GENERATOR}); do not edit."""', "import numba",
+            "from numba import types", "", ""]
+    cfunc = (f"@numba.cfunc({SIGNATURE_TEXT}, cache=True, nopython=True, boundscheck=False, error_model='numpy', "
+             "fastmath={'contract'})")
+    if program_size(hd) <= CHUNK_PRODUCTS:
+        body = values + [line for r in rows for line in r]
+        return "\n".join(head + [cfunc, "def structural(X, c, ct, patch, H, HX, Ht):"] + body + patch) + "\n"
+    text, calls = list(head), []
+    for k, group in enumerate(_chunks(rows)):
+        out = [line for r in group for line in r]
+        used = set(_NAME.findall(" ".join(line.split(" = ", 1)[1] for line in out)))
+        keep = [line for line in values if not line.lstrip().startswith("v") or line.split()[0] in used]
+        text += ["@numba.njit(cache=True, boundscheck=False, error_model='numpy', fastmath={'contract'})",
+                 f"def rows_{k}(X, c, ct, patch, H, HX, Ht):"] + keep + out + ["", ""]
+        calls.append(f"    rows_{k}(X, c, ct, patch, H, HX, Ht)")
+    return "\n".join(text + [cfunc, "def structural(X, c, ct, patch, H, HX, Ht):"] + calls + patch) + "\n"
+
+
+#: a structure with more products than this is written in functions of rows (:func:`structural_source`)
+CHUNK_PRODUCTS = 800
+_NAME = re.compile(r"\bv\d+\b")
+
+
+def _row_lines(hd, v) -> list:
+    """Per equation row i < n: the lines of H_i, of row i of H_X and of (H_t)_i."""
     ei, ve, ez, hptr, hc, hs, jptr, jr, jj, jc, js = (hd[i] for i in (2, 22, 23, 27, 28, 29, 30, 31, 32, 33, 34))
     n = hd[0].shape[1]
-    lines, v = _value_lines(hd)
-    for i in range(n):
-        lines.append(f"    H[{i}] = {_sum(f'c[{hc[q]}] * {v[int(hs[q])]}' for q in range(hptr[i], hptr[i + 1]))}")
-    lines.append(f"    H[{n}] = {_sum(f'patch[{j}] * X[{j}]' for j in range(n + 1))} - 1.0")
     filled = {}
     for k in range(len(jr)):
         filled[(int(jr[k]), int(jj[k]))] = _sum(f"c[{jc[q]}] * {v[int(js[q])]}" for q in range(jptr[k], jptr[k + 1]))
-    for i in range(n):
-        for j in range(n + 1):
-            lines.append(f"    HX[{i}, {j}] = {filled.get((i, j), '0.0j')}")
-    for j in range(n + 1):
-        lines.append(f"    HX[{n}, {j}] = patch[{j}]")
     varying = sorted(set(int(e) for e in ve))
+    rows = []
     for i in range(n):
-        lines.append(f"    Ht[{i}] = {_sum(f'ct[{e}] * {v[int(ez[e])]}' for e in varying if ei[e] == i)}")
-    lines.append(f"    Ht[{n}] = 0.0j")
-    head = [f'"""linkwork generated homotopy evaluation (generator {GENERATOR}); do not edit."""', "import numba",
-            "from numba import types", "", "",
-            f"@numba.cfunc({SIGNATURE_TEXT}, cache=True, nopython=True, boundscheck=False, error_model='numpy', fastmath={{'contract'}})",
-            "def structural(X, c, ct, patch, H, HX, Ht):"]
-    return "\n".join(head + lines) + "\n"
+        r = [f"    H[{i}] = {_sum(f'c[{hc[q]}] * {v[int(hs[q])]}' for q in range(hptr[i], hptr[i + 1]))}"]
+        r += [f"    HX[{i}, {j}] = {filled.get((i, j), '0.0j')}" for j in range(n + 1)]
+        r.append(f"    Ht[{i}] = {_sum(f'ct[{e}] * {v[int(ez[e])]}' for e in varying if ei[e] == i)}")
+        rows.append(r)
+    return rows
+
+
+def _chunks(rows) -> list:
+    """Consecutive rows grouped so that each group has at most about CHUNK_PRODUCTS products."""
+    groups, size = [[]], 0
+    for r in rows:
+        m = sum(line.count(" * ") for line in r)
+        if groups[-1] and size + m > CHUNK_PRODUCTS:
+            groups.append([])
+            size = 0
+        groups[-1].append(r)
+        size += m
+    return groups
 
 
 _FUNCTIONS: dict = {}
