@@ -12,6 +12,10 @@ a 10 × 10 complex system, ~3 kflop each) ≈ 40 · 40 · 20 kflop ≈ 30 Mflop 
 less when the steps are longer.  Bertini 2 is not run: it would track the 373,248 total-degree paths (its
 Python bindings have no monodromy), hours on this machine.
 
+The 6-UPS form twice: with the table-driven evaluation, and with its generated straight-line evaluation
+(:mod:`linkwork.homotopy.straight_line`: compiled once per structure, ≈ 100 s, then loaded from the cache;
+a solve compiles it itself only from a batch of ≈ 76,000 paths).
+
 Then, for K = 100 SS instances, the best of 5 runs split into path tracking, the batch summary and the rest
 (:func:`breakdown`; with ``NUMBA_NUM_THREADS=1`` the per-core figures).
 
@@ -28,6 +32,8 @@ import time
 import numpy as np
 
 import linkwork as lw
+from linkwork.homotopy import parameter as hp
+from linkwork.homotopy import straight_line
 from linkwork.loops.polynomial import cached_polynomial_system, homotopy_solve_batch, start_set
 from linkwork.mechanisms.parallel import stewart_geometry, stewart_gough, stewart_gough_ss
 
@@ -75,7 +81,6 @@ def breakdown(ps, V, repeat: int = 5) -> dict:
     """ms per instance (best of ``repeat``) of the whole batch solve, of its path tracking
     (``track_compiled``) and of its summary (``summarise_batch``: end points' residuals, singularity test,
     polishing, α-test), measured by wrapping the two inside one ``homotopy_solve_batch``."""
-    from linkwork.homotopy import parameter as hp
     track, summary, seen = hp.track_compiled, hp.summarise_batch, {"track": [], "summary": []}
 
     def timed(f, key):
@@ -98,6 +103,28 @@ def breakdown(ps, V, repeat: int = 5) -> dict:
     finally:
         hp.track_compiled, hp.summarise_batch = track, summary
     return {k: 1e3 * v / len(V) for k, v in best.items()}
+
+
+def generated_evaluation(ps, V) -> tuple:
+    """("compiled" or "loaded", seconds): the structure's straight-line evaluation
+    (:mod:`linkwork.homotopy.straight_line`) made ready in this process — compiled if its marker says it is
+    not on disk yet (the 6-UPS form's: ≈ 100 s), else loaded from the cache."""
+    seen, track = {}, hp.track_compiled
+
+    def spy(hom, X, g, **kw):
+        seen.setdefault("hom", hom)
+        return track(hom, X, g, **kw)
+    hp.track_compiled = spy
+    try:
+        homotopy_solve_batch(ps, V)
+    finally:
+        hp.track_compiled = track
+    hd = seen["hom"].arrays
+    marker = straight_line._marker(straight_line._structure_key(hd))
+    how = "loaded" if marker is not None and marker.exists() else "compiled"
+    t0 = time.perf_counter()
+    straight_line.structural_function(hd)
+    return how, time.perf_counter() - t0
 
 
 def multistart_found(mech, names, V, qs, budget_s) -> tuple:
@@ -132,6 +159,8 @@ def main(argv=None):
     names = ps.loop_model.actuated_names
     start_set(ps)                                                   # into the user cache (loads next time)
     homotopy_solve_batch(ps, instances(base, plat, 2))              # compile / load the kernel
+    how, t_gen = generated_evaluation(ps, instances(base, plat, 2))
+    print(f"SS form: its generated evaluation {how} in {t_gen:.1f} s (once per structure)")
     print("| form | K | ms per instance (wall) | CPU ms per instance | instances/s | all 40 and complete |")
     print("|---|---|---|---|---|---|")
     rows = {}
@@ -148,10 +177,20 @@ def main(argv=None):
         print(f"6-UPS: start set {len(st_u.solutions)} postures by monodromy in {t_ups:.1f} s")
     psu = cached_polynomial_system(ups.compile())
     start_set(psu)
-    homotopy_solve_batch(psu, instances(base, plat, 2))
-    ru = solve_rate(psu, instances(base, plat, 20))
-    print(f"| 6-UPS | 20 | {ru['ms']:.2f} | {ru['cpu_ms']:.2f} | {ru['per_s']:.0f} | {ru['ok']} |")
-    print(f"6-UPS / SS per instance (K = 20): {ru['ms'] / rows[20]['ms']:.1f}×")
+    V20 = instances(base, plat, 20)
+    generate = straight_line.worth_generating
+    straight_line.worth_generating = lambda hd, n: False           # the table-driven evaluation first
+    try:
+        homotopy_solve_batch(psu, instances(base, plat, 2))
+        ru = solve_rate(psu, V20)
+    finally:
+        straight_line.worth_generating = generate
+    print(f"| 6-UPS, tables | 20 | {ru['ms']:.2f} | {ru['cpu_ms']:.2f} | {ru['per_s']:.0f} | {ru['ok']} |")
+    how, t_gen = generated_evaluation(psu, instances(base, plat, 2))
+    rg = solve_rate(psu, V20)
+    print(f"| 6-UPS, generated | 20 | {rg['ms']:.2f} | {rg['cpu_ms']:.2f} | {rg['per_s']:.0f} | {rg['ok']} |")
+    print(f"6-UPS / SS per instance (K = 20): {ru['ms'] / rows[20]['ms']:.1f}× with the tables, "
+          f"{rg['ms'] / rows[20]['ms']:.1f}× with its generated evaluation ({how} in {t_gen:.1f} s, once per structure)")
     V = instances(base, plat, 20)
     hit, total, n = multistart_found(ss, names, V, rows[20]["qs"], rows[20]["ms"] / 1e3)
     print(f"multistart LM in the same time per instance ({n} starts): {hit} of the {total} real postures "
