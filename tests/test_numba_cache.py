@@ -76,3 +76,34 @@ def test_a_cache_directory_others_can_write_is_not_used(tmp_path, monkeypatch):
     assert any("writable by others" in str(x.message) for x in w)
     d.chmod(0o700)
     assert cache_dir() == d
+
+
+def test_a_kernel_cache_goes_stale_when_a_module_it_inlines_changes(tmp_path, monkeypatch):
+    """The tracker's kernels compile in elimination.py's functions; Numba stamps a cache with compiled.py
+    only, so an edit of elimination.py alone kept the old code.  Now the stamp holds the inlined files' hashes."""
+    import hashlib
+    from linkwork import numba_cache
+    real = numba_cache.dependency_stamp(str(numba_cache.PACKAGE / "homotopy" / "__pycache__"),
+                                        "compiled._track_kernel_py-571.py311")
+    want = [(f, hashlib.sha256((numba_cache.PACKAGE / f).read_bytes()).hexdigest())
+            for f in ("homotopy/elimination.py", "homotopy/borrow.py")]
+    assert list(real) == want
+    assert numba_cache.dependency_stamp(str(tmp_path / "x" / "linkwork" / "homotopy"), "newton._k-3.py311")[0][0] \
+        == "homotopy/compiled.py"                                            # a NUMBA_CACHE_DIR layout
+    assert numba_cache.dependency_stamp(str(numba_cache.PACKAGE / "homotopy" / "__pycache__"), "tracker.f-1") == ()
+    pkg = tmp_path / "linkwork"
+    (pkg / "homotopy" / "__pycache__").mkdir(parents=True)
+    for f in ("elimination.py", "borrow.py"):
+        (pkg / "homotopy" / f).write_text("# v1\n")
+    monkeypatch.setattr(numba_cache, "PACKAGE", pkg)
+    monkeypatch.setattr(numba_cache, "TRUSTED_ROOTS", [str(tmp_path)])
+
+    def cache(base="compiled.k-1.py311"):
+        return AuthenticatedCacheFile(cache_path=str(pkg / "homotopy" / "__pycache__"), filename_base=base,
+                                      source_stamp=(1.0, 10))
+    cache().save(("sig",), {"code": 1})
+    cache("tracker.k-1.py311").save(("sig",), {"code": 2})
+    assert cache().load(("sig",)) == {"code": 1} and cache("tracker.k-1.py311").load(("sig",)) == {"code": 2}
+    (pkg / "homotopy" / "elimination.py").write_text("# v2\n")
+    assert cache().load(("sig",)) is None                                    # stale: compiled again
+    assert cache("tracker.k-1.py311").load(("sig",)) == {"code": 2}          # a kernel that inlines nothing else

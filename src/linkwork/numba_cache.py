@@ -38,7 +38,8 @@ import sys
 import warnings
 from pathlib import Path
 
-__all__ = ["install", "tag", "cache_key", "AuthenticatedCacheFile", "AuthenticatedMixin", "TRUSTED_ROOTS"]
+__all__ = ["install", "tag", "cache_key", "AuthenticatedCacheFile", "AuthenticatedMixin", "TRUSTED_ROOTS",
+           "DEPENDENCIES", "dependency_stamp"]
 
 #: directories whose Numba cache files are authenticated (the package; the kernel cache is added by install)
 TRUSTED_ROOTS: list = [str(Path(__file__).resolve().parent)]
@@ -87,9 +88,41 @@ def _miss(path: str, why: str) -> None:
                       "compiling again", stacklevel=4)
 
 
+#: kernels that compile in functions of other modules (inlined): (folder, module) → those modules' files, relative
+#: to the package.  Numba stamps a cache with the kernel's own source file only, so an edit of elimination.py
+#: alone left the tracker's cached kernels running the old elimination; their stamp now holds these files' hashes.
+DEPENDENCIES = {("homotopy", "compiled"): ("homotopy/elimination.py", "homotopy/borrow.py"),
+                ("homotopy", "newton"): ("homotopy/compiled.py", "homotopy/elimination.py", "homotopy/borrow.py"),
+                ("engines", "_generic_kernel"): ("engines/sincos.py",)}
+#: the package folder the DEPENDENCIES paths are relative to
+PACKAGE = Path(__file__).resolve().parent
+
+
+def dependency_stamp(cache_path: str, filename_base: str) -> tuple:
+    """SHA-256 digests of the files a kernel inlines (DEPENDENCIES: its cache folder, ``<module>/__pycache__``
+    or the same path under ``NUMBA_CACHE_DIR``, and the module of its file name), () for other kernels."""
+    parts = Path(cache_path).parts
+    parts = parts[:-1] if parts and parts[-1] == "__pycache__" else parts
+    if len(parts) < 2 or parts[-2] != "linkwork":
+        return ()
+    files = DEPENDENCIES.get((parts[-1], filename_base.split(".", 1)[0]), ())
+    out = []
+    for f in files:
+        try:
+            out.append((f, hashlib.sha256((PACKAGE / f).read_bytes()).hexdigest()))
+        except OSError:
+            out.append((f, None))
+    return tuple(out)
+
+
 class AuthenticatedMixin:
     """The methods of :data:`AuthenticatedCacheFile` (Numba's IndexDataCacheFile with an HMAC tag beside
-    every file under TRUSTED_ROOTS, see the module); the class itself is made when Numba is loaded."""
+    every file under TRUSTED_ROOTS, see the module, and a stamp that includes the files a kernel inlines:
+    :func:`dependency_stamp`); the class itself is made when Numba is loaded."""
+
+    def __init__(self, cache_path, filename_base, source_stamp):
+        extra = dependency_stamp(cache_path, filename_base) if _ours(cache_path) else ()
+        super().__init__(cache_path, filename_base, (source_stamp, extra) if extra else source_stamp)
 
     def _read(self, path: str):
         """The file's bytes if its tag is right, else None (after a warning)."""

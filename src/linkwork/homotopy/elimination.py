@@ -5,8 +5,9 @@
 kernels): one elimination for two right-hand sides (the corrector's Newton step and the next predictor's
 velocity).  An exactly zero pivot gives NaN (the caller then rejects the step).  A, b and c are overwritten.
 From 16 unknowns on (:data:`ORDERED_MIN`) the columns are taken in the order of their counts of nonzeros
-(:func:`gauss_solve_ordered`), which keeps a sparse matrix's fill small.  Numba's cache stamps the kernels
-with ``compiled.py`` only: after editing this file alone, delete the homotopy's ``__pycache__/*.nbi``.
+(:func:`gauss_solve_ordered`), which keeps a sparse matrix's fill small.  The kernels that inline it are
+cached with this file's hash in their stamp (:data:`linkwork.numba_cache.DEPENDENCIES`): an edit here alone
+compiles them again.
 
 :func:`inverse_norms_compiled` is a batched kernel of its own (Numba, parallel over blocks of matrices):
 ‖A⁻¹‖_F from one LU factorisation and n triangular solves per matrix, and A⁻¹ b for one right-hand side
