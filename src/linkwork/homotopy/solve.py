@@ -33,7 +33,7 @@ from .certify import alpha_test, group_degrees, inverse_norms
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .evaluation import system_degrees, system_eval, system_newton, use_homotopy
-from .newton import STALL, newton_compiled, rounded
+from .newton import newton_compiled, rounded
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
                       start_solutions, track_paths)
@@ -149,8 +149,9 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     2 — not ended (x NaN).  The paths that reached t = 0 (or stopped in the endgame) get Newton on
     [F^h; a·X − 1] at t = 0; then X₀ ≈ 0 (relative to ‖X‖, below ``infinity_tol``) is a point at infinity,
     else x = X[1:]/X₀ — polished by Newton on F (and counted at infinity if it ran off) unless the Newton at
-    t = 0 already ended at its rounding level (a step ≤ STALL that stopped it: x is then at F's too, and a
-    second refinement only confirmed it — ≈ 2 evaluations per point, 5 % of a Stewart–Gough solve).  ``group``
+    t = 0 already ended at the rounding level (a last step ≤ 1e-14 ‖X‖: x is then at F's too, and a second
+    refinement only confirmed it — ≈ 2 evaluations per point, 5 % of a Stewart–Gough solve; a point stopped
+    at a conditioned floor (``newton.STALL``) still gets it: one such 6R solution was left uncertified).  ``group``
     (N,): each path's coefficient set of ``Fsq`` (all paths refined in one batch); ``evaluate(X, t, group)``
     → (H, H_X, H_t) the homotopy the paths were tracked on (its value at t = 0 is [F^h; a·X − 1] on the
     tracking degrees; default: :func:`~linkwork.homotopy.tracker.homotopy_eval` of ``Fsq``).  A path that
@@ -193,7 +194,7 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     fi = ci[~inf]
     with np.errstate(divide="ignore", invalid="ignore"):
         xe = Xe[~inf, 1:] / Xe[~inf, :1]
-    settled = np.isfinite(Xe).all(1) & (step <= STALL)  # Newton at t = 0 ended at its rounding level
+    settled = np.isfinite(Xe).all(1) & (step <= 1e-14)  # Newton at t = 0 ended at the rounding level
     settled[act] = False
     newton = ~by_endgame[~inf] & ~settled[~inf]         # (and at a singular end it would undo the endgame)
     if newton.any():
