@@ -234,6 +234,7 @@ def _substituted(expr, values):
     return np.array([float(e.xreplace(sub)) for e in np.asarray(expr).flat]).reshape(np.shape(expr))
 
 
+@pytest.mark.slow                                   # 3 s of SymPy: in .ci/run, not the editing loop
 def test_symbolic_jacobian_dot_and_hessian_against_sympy_diff():
     """A planar arm with symbolic lengths: world J̇ equals Σ_k ∂J/∂q_k q̇_k exactly (simplified to 0); body
     J̇ and ∂J/∂q equal sympy.diff of J at random numbers."""
@@ -257,7 +258,8 @@ def test_symbolic_jacobian_dot_and_hessian_against_sympy_diff():
         assert np.abs(_substituted(H, values) - np.stack([_substituted(d, values) for d in dJ], -1)).max() < 1e-12
 
 
-@pytest.mark.parametrize("name", ["tree", pytest.param("ur5", marks=pytest.mark.slow)])
+@pytest.mark.slow                                   # 3–4 s of SymPy each: in .ci/run, not the editing loop
+@pytest.mark.parametrize("name", ["tree", "ur5"])
 def test_symbolic_joint_values_substituted_equal_numeric(name):
     """Symbolic q, q̇ through the same code: substituted, the numeric results (a tree with P joints and post
     placements; the UR5, slow)."""
