@@ -19,26 +19,11 @@ import time
 
 import numpy as np
 
-from benchmarks.bench_modes_large import geometry, instances
+from benchmarks.bench_modes_large import captured_homotopy, geometry, instances
 from linkwork.homotopy import parameter as hp
 from linkwork.homotopy import straight_line
-from linkwork.loops.polynomial import cached_polynomial_system, homotopy_solve_batch, start_set
+from linkwork.loops.polynomial import cached_polynomial_system, start_set
 from linkwork.mechanisms.parallel import stewart_gough_ss
-
-
-def captured_homotopy(ps, V):
-    """(the AtomHomotopy, start points, groups) of the first tracking in ``homotopy_solve_batch(ps, V)``."""
-    seen, track = {}, hp.track_compiled
-
-    def spy(hom, X, g, **kw):
-        seen.setdefault("call", (hom, np.array(X), np.array(g), kw))
-        return track(hom, X, g, **kw)
-    hp.track_compiled = spy
-    try:
-        homotopy_solve_batch(ps, V)
-    finally:
-        hp.track_compiled = track
-    return seen["call"]
 
 
 def best(f, repeat=5) -> float:

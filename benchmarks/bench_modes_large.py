@@ -105,21 +105,26 @@ def breakdown(ps, V, repeat: int = 5) -> dict:
     return {k: 1e3 * v / len(V) for k, v in best.items()}
 
 
-def generated_evaluation(ps, V) -> tuple:
-    """("compiled" or "loaded", seconds): the structure's straight-line evaluation
-    (:mod:`linkwork.homotopy.straight_line`) made ready in this process — compiled if its marker says it is
-    not on disk yet (the 6-UPS form's: ≈ 100 s), else loaded from the cache."""
+def captured_homotopy(ps, V):
+    """(the AtomHomotopy, start points, groups, options) of the first tracking in ``homotopy_solve_batch(ps, V)``."""
     seen, track = {}, hp.track_compiled
 
     def spy(hom, X, g, **kw):
-        seen.setdefault("hom", hom)
+        seen.setdefault("call", (hom, np.array(X), np.array(g), kw))
         return track(hom, X, g, **kw)
     hp.track_compiled = spy
     try:
         homotopy_solve_batch(ps, V)
     finally:
         hp.track_compiled = track
-    hd = seen["hom"].arrays
+    return seen["call"]
+
+
+def generated_evaluation(ps, V) -> tuple:
+    """("compiled" or "loaded", seconds): the structure's straight-line evaluation
+    (:mod:`linkwork.homotopy.straight_line`) made ready in this process — compiled if its marker says it is
+    not on disk yet (the 6-UPS form's: ≈ 100 s), else loaded from the cache."""
+    hd = captured_homotopy(ps, V)[0].arrays
     marker = straight_line._marker(straight_line._structure_key(hd))
     how = "loaded" if marker is not None and marker.exists() else "compiled"
     t0 = time.perf_counter()
