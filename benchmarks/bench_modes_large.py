@@ -125,8 +125,7 @@ def generated_evaluation(ps, V) -> tuple:
     (:mod:`linkwork.homotopy.straight_line`) made ready in this process — compiled if its marker says it is
     not on disk yet (the 6-UPS form's: ≈ 100 s), else loaded from the cache."""
     hd = captured_homotopy(ps, V)[0].arrays
-    marker = straight_line._marker(straight_line._structure_key(hd))
-    how = "loaded" if marker is not None and marker.exists() else "compiled"
+    how = "loaded" if straight_line.is_compiled(hd) else "compiled"
     t0 = time.perf_counter()
     straight_line.structural_function(hd)
     return how, time.perf_counter() - t0

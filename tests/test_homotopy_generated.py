@@ -95,15 +95,17 @@ def test_generated_total_degree_evaluation_with_several_groups():
 
 
 def test_a_structure_written_in_functions_of_rows_evaluates_as_the_tables(monkeypatch):
-    """Above CHUNK_PRODUCTS products the text is several functions of consecutive rows, each with only the
-    values its rows use (the 6-UPS form's 3,812 products: six): made to happen here on the 3-RPR form."""
+    """Above CHUNK_PRODUCTS products the text is several functions: the values into an array, each once, then
+    consecutive rows from it (the 6-UPS form's 3,812 products): made to happen here on the 3-RPR form."""
+    import re
     hom, _ = parameter_homotopy("3-RPR")
+    whole = straight_line.structural_source(hom.arrays)
     monkeypatch.setattr(straight_line, "CHUNK_PRODUCTS", straight_line.program_size(hom.arrays) // 3)
     monkeypatch.setattr(straight_line, "_FUNCTIONS", {})
     src = straight_line.structural_source(hom.arrays)
-    assert "def rows_2(" in src and src.count("@numba.njit(") == src.count("def rows_") >= 3
-    first = src[src.index("def rows_0("):src.index("def rows_1(")]
-    assert 0 < first.count("    v") < src[:src.index("@numba.cfunc")].count("    v")       # not every value
+    assert "def rows_2(" in src and src.count("@numba.njit(") == src.count("def rows_") + src.count("def values_")
+    stored = re.findall(r"^    w\[(\d+)\] = ", src, re.M)                 # each value computed once
+    assert len(stored) == len(set(stored)) == len(re.findall(r"^    v\d+ = ", whole, re.M))
     rng = np.random.default_rng(5)
     X, t, g = points(hom, 30, rng)
     a, b = hom.evaluate(X, t, g, generated=False), hom.evaluate(X, t, g, generated=True)

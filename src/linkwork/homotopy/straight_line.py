@@ -41,9 +41,9 @@ import re
 
 import numpy as np
 
-__all__ = ["structural_source", "structural_function", "program_size", "worth_generating", "signature",
-           "SIGNATURE_TEXT", "RANKS", "WARM_MIN_PATHS",
-           "GENERATE_MIN_PATHS", "GENERATE_MAX_PRODUCTS", "CHUNK_PRODUCTS"]
+__all__ = ["structural_source", "structural_function", "program_size", "worth_generating", "is_compiled",
+           "signature", "SIGNATURE_TEXT", "RANKS", "WARM_MIN_PATHS", "GENERATE_MIN_PATHS", "GENERATE_MAX_PRODUCTS",
+           "CHUNK_PRODUCTS"]
 
 #: the arguments' ranks (X, c, ct, patch, H, HX, Ht: contiguous complex128 arrays)
 RANKS = (1, 1, 1, 1, 1, 2, 1)
@@ -79,9 +79,9 @@ def program_size(hd) -> int:
 def worth_generating(hd, n_paths: int) -> bool:
     """Whether a batch of ``n_paths`` paths on structure ``hd`` gets the generated evaluation: a structure of
     at most GENERATE_MAX_PRODUCTS products, once its function is loaded in this process (any batch), or in a
-    batch of GENERATE_MIN_PATHS paths per thousand products (at least GENERATE_MIN_PATHS), or once this process has evaluated WARM_MIN_PATHS paths of it (in
-    one batch or many: a loop of one-instance solves too) and it is compiled on disk (a marker written after
-    its first compilation)."""
+    batch of GENERATE_MIN_PATHS paths per thousand products (at least GENERATE_MIN_PATHS), or once this
+    process has evaluated WARM_MIN_PATHS paths of it (in one batch or many: a loop of one-instance solves too)
+    and it is compiled on disk (:func:`is_compiled`: a marker written after its first compilation)."""
     if program_size(hd) > GENERATE_MAX_PRODUCTS:
         return False
     key = _structure_key(hd)
@@ -90,21 +90,33 @@ def worth_generating(hd, n_paths: int) -> bool:
     _SEEN[key] = _SEEN.get(key, 0) + n_paths
     if n_paths >= GENERATE_MIN_PATHS * max(1.0, program_size(hd) / 1000):
         return True
-    if _SEEN[key] < WARM_MIN_PATHS:
-        return False
-    marker = _marker(key)
-    return marker is not None and marker.exists()
+    return _SEEN[key] >= WARM_MIN_PATHS and is_compiled(hd)
 
 
 #: paths evaluated per structure in this process (worth_generating)
 _SEEN: dict = {}
 
 
-def _marker(key: str):
-    """``cache_dir()/homotopy/straight-<key>.compiled``, or None without a cache directory."""
+def is_compiled(hd) -> bool:
+    """Whether the structure's function, as this version writes it, is compiled in the cache (its marker)."""
+    marker = _marker(hd)
+    return marker is not None and marker.exists()
+
+
+def _marker(hd):
+    """``cache_dir()/homotopy/straight-<h>.compiled``, h the SHA-256 of the structure's text (so that a marker
+    never speaks for another text: a generator's change, or CHUNK_PRODUCTS), or None without a cache directory."""
     from ..engines.generated_source import cache_dir
     base = cache_dir()
-    return None if base is None else base / "homotopy" / f"straight-{key[:40]}.compiled"
+    if base is None:
+        return None
+    key = (_structure_key(hd), CHUNK_PRODUCTS)
+    if key not in _TEXTS:
+        _TEXTS[key] = hashlib.sha256(structural_source(hd).encode()).hexdigest()
+    return base / "homotopy" / f"straight-{_TEXTS[key][:40]}.compiled"
+
+
+_TEXTS: dict = {}
 
 
 def _power(name: str, e: int) -> str | None:
@@ -157,10 +169,10 @@ def structural_source(hd) -> str:
     """The module text of one structure's ``structural(X, c, ct, patch, H, HX, Ht)`` (a Numba cfunc):
     H, every entry of H_X (structural zeros written as zeros: the tracker's solve overwrites H_X) and H_t
     from the coefficient entries c, their t-derivatives ct (zero where they do not vary) and the patch.
-    A structure of more than CHUNK_PRODUCTS products is written as functions of consecutive equation rows
-    (``rows_k``, each of at most about CHUNK_PRODUCTS, with the values its rows use) that ``structural``
-    calls in turn: LLVM's time grows faster than a function's length (the 6-UPS Stewart form's 3,812
-    products in one function had not compiled after 5 minutes)."""
+    A structure of more than CHUNK_PRODUCTS products is written as functions of at most about CHUNK_PRODUCTS
+    each, which ``structural`` calls in turn: ``values_k`` compute the value vector into an array w (each
+    value once), ``rows_k`` consecutive equation rows from it — LLVM's time grows faster than a function's
+    length (the 6-UPS Stewart form's 3,812 products in one function had not compiled after 7 minutes)."""
     n = hd[0].shape[1]
     values, v = _value_lines(hd)
     rows = _row_lines(hd, v)
@@ -173,15 +185,22 @@ def structural_source(hd) -> str:
     if program_size(hd) <= CHUNK_PRODUCTS:
         body = values + [line for r in rows for line in r]
         return "\n".join(head + [cfunc, "def structural(X, c, ct, patch, H, HX, Ht):"] + body + patch) + "\n"
-    text, calls = list(head), []
+    text = head[:2] + ["import numpy as np"] + head[2:]
+    njit = "@numba.njit(cache=True, boundscheck=False, error_model='numpy', fastmath={'contract'})"
+    powers = [line for line in values if not line.lstrip().startswith("v")]
+    calls = [f"    w = np.empty({max(v, default=-1) + 1}, dtype=np.complex128)"]
+    for k, group in enumerate(_chunks([[line] for line in values if line.lstrip().startswith("v")])):
+        text += [njit, f"def values_{k}(X, w):"] + powers + [_stored(r[0]) for r in group] + ["", ""]
+        calls.append(f"    values_{k}(X, w)")
     for k, group in enumerate(_chunks(rows)):
-        out = [line for r in group for line in r]
-        used = set(_NAME.findall(" ".join(line.split(" = ", 1)[1] for line in out)))
-        keep = [line for line in values if not line.lstrip().startswith("v") or line.split()[0] in used]
-        text += ["@numba.njit(cache=True, boundscheck=False, error_model='numpy', fastmath={'contract'})",
-                 f"def rows_{k}(X, c, ct, patch, H, HX, Ht):"] + keep + out + ["", ""]
-        calls.append(f"    rows_{k}(X, c, ct, patch, H, HX, Ht)")
+        text += [njit, f"def rows_{k}(c, ct, H, HX, Ht, w):"] + [_stored(line) for r in group for line in r] + ["", ""]
+        calls.append(f"    rows_{k}(c, ct, H, HX, Ht, w)")
     return "\n".join(text + [cfunc, "def structural(X, c, ct, patch, H, HX, Ht):"] + calls + patch) + "\n"
+
+
+def _stored(line: str) -> str:
+    """A line with its values v<k> read from (and, on the left, written to) the value array w[k]."""
+    return _NAME.sub(lambda m: f"w[{m.group(0)[1:]}]", line)
 
 
 #: a structure with more products than this is written in functions of rows (:func:`structural_source`)
@@ -231,7 +250,7 @@ def structural_function(hd):
     fn = _FUNCTIONS.get(key)
     if fn is None:
         fn = _FUNCTIONS[key] = load_source(structural_source(hd)).structural
-        marker = _marker(key)
+        marker = _marker(hd)
         if marker is not None:
             try:
                 marker.parent.mkdir(exist_ok=True)
