@@ -13,7 +13,7 @@ less when the steps are longer.  Bertini 2 is not run: it would track the 373,24
 Python bindings have no monodromy), hours on this machine.
 
 The 6-UPS form twice: with the table-driven evaluation, and with its generated straight-line evaluation
-(:mod:`linkwork.homotopy.straight_line`: compiled once per structure, ≈ 100 s, then loaded from the cache;
+(:mod:`linkwork.homotopy.straight_line`: compiled once per structure, ≈ 90 s, then loaded from the cache;
 a solve compiles it itself only from a batch of ≈ 76,000 paths).
 
 Then, for K = 100 SS instances, the best of 5 runs split into path tracking, the batch summary and the rest
@@ -123,7 +123,7 @@ def captured_homotopy(ps, V):
 def generated_evaluation(ps, V) -> tuple:
     """("compiled" or "loaded", seconds): the structure's straight-line evaluation
     (:mod:`linkwork.homotopy.straight_line`) made ready in this process — compiled if its marker says it is
-    not on disk yet (the 6-UPS form's: ≈ 100 s), else loaded from the cache."""
+    not on disk yet (the 6-UPS form's: ≈ 90 s), else loaded from the cache."""
     hd = captured_homotopy(ps, V)[0].arrays
     how = "loaded" if straight_line.is_compiled(hd) else "compiled"
     t0 = time.perf_counter()

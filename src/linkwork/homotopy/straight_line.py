@@ -16,12 +16,12 @@ file is regenerated and compared on every use, Numba's cache files are authentic
 c(t) and ċ(t) stay in the generic kernel.
 
 :func:`structural_function` returns it for a homotopy when :func:`worth_generating` says so: a program
-short enough to compile (≈ 16 s for the Stewart–Gough SS form's 730 products, ≈ 100 s for the 6-UPS
-form's 3,812 written in six functions of rows; once per structure), in a batch large enough to pay for
-that compilation, or once a thousand paths of it have been evaluated in this process (in any number of
+short enough to compile (≈ 16 s for the Stewart–Gough SS form's 730 products, ≈ 90 s for the 6-UPS
+form's 3,812 written in functions of at most 800: values, then rows; once per structure), in a batch large
+enough to pay for that compilation, or once a thousand paths of it have been evaluated in this process (in any number of
 batches) when it is compiled (it is then loaded from the cache in well under a second; loaded, it serves
 every batch — a loop of one-instance solves too).  The gain is in the tracking: the SS form's 40-path
-batches evaluate in 0.64–0.9 µs instead of ≈ 2 µs, the 6-UPS form's in 6.2 instead of 10.9 µs (2 threads;
+batches evaluate in 0.64–0.9 µs instead of ≈ 2 µs, the 6-UPS form's in 4.8 instead of 10.0 µs (2 threads;
 ``benchmarks/bench_homotopy_generated.py``, ``benchmarks/bench_modes_large.py``).  Compiled with
 ``fastmath={'contract'}`` (fused multiply-adds, each rounded once: 0.81–0.88 → 0.64 µs for the SS form).
 
@@ -58,7 +58,7 @@ def signature():
     return types.void(*(types.complex128[:, ::1] if r == 2 else types.complex128[::1] for r in RANKS))
 
 #: a batch of this many paths per thousand products (and at least this many) compiles the structure's function
-#: when it is not compiled yet (≈ 16 s for the Stewart–Gough SS form's 730 products, ≈ 100 s for the 6-UPS
+#: when it is not compiled yet (≈ 16 s for the Stewart–Gough SS form's 730 products, ≈ 90 s for the 6-UPS
 #: form's 3,812: 76,000 paths, ≈ 2,000 instances; once: later processes load it from the cache)
 GENERATE_MIN_PATHS = 20000
 #: once this process has evaluated this many paths of a structure compiled on disk, it loads the function
