@@ -32,7 +32,7 @@ import numpy as np
 
 from . import compiled
 
-__all__ = ["newton_compiled", "rounded", "STALL"]
+__all__ = ["newton_compiled", "rounded", "ROUNDING", "STALL"]
 
 
 def newton_compiled(hom, X, group, *, t: float = 0.0, affine: bool = False, iters: int = 8,
@@ -91,6 +91,8 @@ def _newton_kernel_py(X, group, tables, sfn, sflag, t, affine, iters, step, stop
         _newton_block(X, group, t, hd, ws, bufs, affine, iters, step, stopped, 64 * b, min(64 * b + 64, len(X)))
 
 
+#: a relative step this small is the rounding level: one more would not change the point
+ROUNDING = 1e-14
 #: a step this small that did not shrink is the rounding floor of a conditioned point (a Stewart platform's
 #: ‖x‖ ~ 150 postures: steps of 1e-14 … 1e-12 for good, 8 % of the projective and 15 % of the affine
 #: refinements ran all 8 steps); a double root's linear convergence (steps halving) is not stopped by it
@@ -105,7 +107,7 @@ def rounded(step, prev):
     >>> rounded(np.array([1e-15, 1e-12, 1e-12, 1e-9]), np.array([1.0, 2e-12, 5e-13, 1e-9])).tolist()
     [True, False, True, False]
     """
-    return (step <= 1e-14) | ((step >= prev) & (step <= STALL))
+    return (step <= ROUNDING) | ((step >= prev) & (step <= STALL))
 
 
 _prange = range

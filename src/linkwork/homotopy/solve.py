@@ -33,7 +33,7 @@ from .certify import alpha_test, group_degrees, inverse_norms
 from .system import PolySystem
 from .compiled import total_degree_homotopy, track_compiled
 from .evaluation import system_degrees, system_eval, system_newton, use_homotopy
-from .newton import newton_compiled, rounded
+from .newton import ROUNDING, newton_compiled, rounded
 from .endgame import ENDGAME_ACCEPT, endgame_runner
 from .tracker import (ENDGAME, INFINITY, REACHED, batched_solve, homotopy_eval, projective_starts,
                       start_solutions, track_paths)
@@ -194,7 +194,7 @@ def end_points(Fsq: PolySystem, X, status, patch, opts, group=None, evaluate=Non
     fi = ci[~inf]
     with np.errstate(divide="ignore", invalid="ignore"):
         xe = Xe[~inf, 1:] / Xe[~inf, :1]
-    settled = np.isfinite(Xe).all(1) & (step <= 1e-14)  # Newton at t = 0 ended at the rounding level
+    settled = np.isfinite(Xe).all(1) & (step <= ROUNDING)   # Newton at t = 0 ended at the rounding level
     settled[act] = False
     newton = ~by_endgame[~inf] & ~settled[~inf]         # (and at a singular end it would undo the endgame)
     if newton.any():
@@ -384,8 +384,8 @@ def _merge_sets(xf, gf, B: int, merge_tol: float):
 
 def _certify(Fsq: PolySystem, sols, sg, real, singular_tol: float, values):
     """(sols polished, singular, alpha, beta, certified, residual) — every solution α-tested: the real ones
-    of real sets after real Newton, at the real point, the others where they are (the end points' affine
-    Newton of :func:`end_points` left them at the rounding level; batched over sets).  Only the ones not
+    of real sets after real Newton, at the real point, the others where they are (:func:`end_points` left
+    them at the rounding level: its Newton at t = 0, and the affine one where that stopped short; batched).  Only the ones not
     certified get :func:`projective_singular` (a certified zero is simple: at it DF is invertible, Smale's
     α-theorem), at their end points, and a singular one is put back there (Newton near a singular root may
     run off to another).  ``residual`` ‖F̃(x)‖∞ at the tested points from the α-test's evaluation (NaN at
@@ -519,8 +519,9 @@ def solve_polynomials(F: PolySystem, *, seed: int = 0, gamma: complex | None = N
 
 def with_retries(results: list, again, retries: int = RETRIES) -> list:
     """``results`` with ``counts["retries"]``: each result whose paths did not all end cleanly (a failure,
-    a jump, or an extraneous end of a parameter homotopy) is replaced by ``again(indices, k)`` (the same instances solved with seed + k: another γ,
-    patch and squaring-up), k = 1 … ``retries``, where that run has fewer failures, jumps and extraneous ends."""
+    a jump, or an extraneous end of a parameter homotopy) is replaced by ``again(indices, k)`` (the same
+    instances solved with seed + k: another γ, patch and squaring-up), k = 1 … ``retries``, where that run
+    has fewer failures, jumps and extraneous ends."""
     out = [replace(r, counts=dict(r.counts, retries=0)) for r in results]
     for k in range(1, retries + 1):
         bad = [i for i, r in enumerate(out) if not r.complete]

@@ -103,16 +103,17 @@ def is_compiled(hd) -> bool:
     return marker is not None and marker.exists()
 
 
-def _marker(hd):
+def _marker(hd, source: str | None = None):
     """``cache_dir()/homotopy/straight-<h>.compiled``, h the SHA-256 of the structure's text (so that a marker
-    never speaks for another text: a generator's change, or CHUNK_PRODUCTS), or None without a cache directory."""
+    never speaks for another text: a generator's change, or CHUNK_PRODUCTS), or None without a cache directory;
+    the text made here once per structure unless ``source`` (the caller's, already made) is given."""
     from ..engines.generated_source import cache_dir
     base = cache_dir()
     if base is None:
         return None
     key = (_structure_key(hd), CHUNK_PRODUCTS)
     if key not in _TEXTS:
-        _TEXTS[key] = hashlib.sha256(structural_source(hd).encode()).hexdigest()
+        _TEXTS[key] = hashlib.sha256((structural_source(hd) if source is None else source).encode()).hexdigest()
     return base / "homotopy" / f"straight-{_TEXTS[key][:40]}.compiled"
 
 
@@ -249,8 +250,9 @@ def structural_function(hd):
     key = _structure_key(hd)
     fn = _FUNCTIONS.get(key)
     if fn is None:
-        fn = _FUNCTIONS[key] = load_source(structural_source(hd)).structural
-        marker = _marker(hd)
+        source = structural_source(hd)
+        fn = _FUNCTIONS[key] = load_source(source).structural
+        marker = _marker(hd, source)
         if marker is not None:
             try:
                 marker.parent.mkdir(exist_ok=True)
